@@ -1,0 +1,4 @@
+# One cylindrical segment of a tool, from the holder out to the tip. SI units (m).
+float64 length           # axial length [m]
+float64 outer_diameter   # [m]
+float64 inner_diameter   # [m]; 0 for a solid segment
