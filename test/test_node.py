@@ -1,0 +1,255 @@
+"""The node in-process with real rclpy and DDS: a probe node and the node under test in one executor,
+on this test process's own domain id (conftest). No launch files, no mocks of ROS."""
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
+from rclpy.executors import SingleThreadedExecutor  # noqa: E402
+from rclpy.parameter import Parameter  # noqa: E402
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
+from rotor_dynamics_msgs.msg import (  # noqa: E402
+    CuttingRecommendation, StabilityLobes, ToolChange, ToolSegment, ToolTipFrf,
+)
+from std_msgs.msg import Float64  # noqa: E402
+
+from rotor_dynamics_ros.assembly import Assembly  # noqa: E402
+from rotor_dynamics_ros.conversions import frf_from_message  # noqa: E402
+from rotor_dynamics_ros.model import DEFAULT_MODEL_PATH, load_model  # noqa: E402
+from rotor_dynamics_ros.node import RotorDynamicsNode  # noqa: E402
+from rotor_dynamics_ros.pipeline import Pipeline, Settings  # noqa: E402
+
+LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+# A narrower speed range than the default keeps each test's lobe computation short; the defaults are
+# exercised by the process test and the benchmark.
+FAST = {"speed_min_rpm": 10000.0, "speed_max_rpm": 30000.0, "lobe_speed_step_rpm": 5000.0}
+
+
+class Probe:
+    """A plain rclpy node that plays the CNC: publishes inputs, collects every output."""
+
+    def __init__(self, context, namespace=""):
+        self.node = rclpy.create_node("probe", context=context, namespace=namespace)
+        self.frf, self.depth, self.lobes, self.diag = [], [], [], []
+        self.node.create_subscription(ToolTipFrf, "tool_tip_frf", self.frf.append, LATCHED)
+        self.node.create_subscription(CuttingRecommendation, "stable_depth", self.depth.append, LATCHED)
+        self.node.create_subscription(StabilityLobes, "stability_lobes", self.lobes.append, LATCHED)
+        self.node.create_subscription(DiagnosticArray, "/diagnostics", self.diag.append, RELIABLE)
+        self.speed = self.node.create_publisher(Float64, "spindle_speed", RELIABLE)
+        self.tool = self.node.create_publisher(ToolChange, "tool_change", RELIABLE)
+
+    def pipeline_status(self):
+        for msg in reversed(self.diag):
+            for st in msg.status:
+                if st.name.endswith(": pipeline"):
+                    return st, {kv.key: kv.value for kv in st.values}
+        return None, {}
+
+
+@pytest.fixture
+def rig(ros_context, tmp_path):
+    params = [Parameter("record_directory", value=str(tmp_path / "sessions"))]
+    params += [Parameter(k, value=v) for k, v in FAST.items()]
+    node = RotorDynamicsNode(context=ros_context, parameter_overrides=params)
+    probe = Probe(ros_context)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(node)
+    ex.add_node(probe.node)
+
+    def spin_until(cond, timeout=20.0):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.02)
+            if cond():
+                return True
+        return False
+
+    def publish_speed(rpm):
+        # Wait for discovery, so the first sample is not lost on a best-effort link.
+        spin_until(lambda: probe.speed.get_subscription_count() > 0, 10.0)
+        probe.speed.publish(Float64(data=float(rpm)))
+
+    yield node, probe, spin_until, publish_speed, ex
+    ex.shutdown()
+    node.close()
+    node.destroy_node()
+    probe.node.destroy_node()
+
+
+def _settings():
+    return Settings(**FAST)
+
+
+def _answer_for(probe, spin_until, speed, tool_id="T1"):
+    ok = spin_until(lambda: any(m.spindle_speed_rpm == speed and m.tool_id == tool_id for m in probe.depth)
+                    and any(m.spindle_speed_rpm == speed and m.tool_id == tool_id for m in probe.frf))
+    assert ok, f"no answer for {tool_id} at {speed} rpm; diagnostics: {probe.pipeline_status()[1]}"
+    depth = [m for m in probe.depth if m.spindle_speed_rpm == speed and m.tool_id == tool_id][-1]
+    frf = [m for m in probe.frf if m.spindle_speed_rpm == speed and m.tool_id == tool_id][-1]
+    return frf, depth
+
+
+def test_speed_gives_frf_and_recommendation_equal_to_offline_core(rig):
+    node, probe, spin_until, publish_speed, _ = rig
+    publish_speed(20000.0)
+    frf_msg, rec_msg = _answer_for(probe, spin_until, 20000.0)
+
+    # Independent of the node: a fresh Assembly on the same model and grid.
+    model = load_model(DEFAULT_MODEL_PATH)
+    s = _settings()
+    ref = Assembly(model).tool_tip_frf("T1", 20000.0, s.frequency_hz, method="analytical")
+    f, H = frf_from_message(frf_msg)
+    np.testing.assert_array_equal(f, s.frequency_hz)
+    np.testing.assert_allclose(H, ref.H, rtol=1e-12, atol=0)
+    assert frf_msg.method == "analytical"
+
+    offline = Pipeline(model, s).compute(20000.0, "T1").recommendation
+    assert rec_msg.critical_depth_m == pytest.approx(offline.critical_depth_m, rel=1e-12)
+    assert rec_msg.recommended_depth_m == pytest.approx(offline.recommended_depth_m, rel=1e-12)
+    assert rec_msg.best_speed_rpm == pytest.approx(offline.best_speed_rpm, rel=1e-12)
+    assert rec_msg.best_speed_depth_m == pytest.approx(offline.best_speed_depth_m, rel=1e-12)
+    assert rec_msg.chatter_frequency_hz == pytest.approx(offline.chatter_frequency_hz, rel=1e-12)
+    # The stated contract of the numbers, independent of how they were computed.
+    assert 0 < rec_msg.recommended_depth_m <= 0.8 * rec_msg.critical_depth_m * (1 + 1e-12)
+    assert rec_msg.best_speed_depth_m >= rec_msg.critical_depth_m * (1 - 1e-9) or \
+        not (s.speed_min_rpm <= 20000.0 <= s.speed_max_rpm)
+    assert s.speed_min_rpm <= rec_msg.best_speed_rpm <= s.speed_max_rpm
+    assert rec_msg.safety_factor == 0.8 and rec_msg.speed_min_rpm == s.speed_min_rpm
+
+    # The lobes are for the same tool and conditions, and the boundary never exceeds any lobe point
+    # at the best speed that the recommendation names.
+    assert spin_until(lambda: any(m.tool_id == "T1" for m in probe.lobes))
+    lobes = probe.lobes[-1]
+    assert lobes.teeth == 2 and lobes.kt == 625e6 and lobes.kr == 100e6 and lobes.milling == "down"
+    assert lobes.radial_depth_m == 0.003 and lobes.diameter_m == 0.018
+    sp = np.asarray(lobes.spindle_speed_rpm)
+    assert sp[0] == s.speed_min_rpm and sp[-1] == s.speed_max_rpm
+    assert len(lobes.depth_limit_m) == len(sp) == len(lobes.lobe_index) == len(lobes.chatter_frequency_hz)
+    assert np.max(lobes.depth_limit_m) == pytest.approx(rec_msg.best_speed_depth_m, rel=1e-9)
+
+
+def test_tool_change_at_cached_speed_recouples_only_the_tool(rig):
+    node, probe, spin_until, publish_speed, _ = rig
+    publish_speed(20000.0)
+    old_frf, _ = _answer_for(probe, spin_until, 20000.0, "T1")
+    # Let the worker also finish warming; then count.
+    spin_until(lambda: node.inbox.pending() == 0 and node.state == "ok", 5.0)
+    before = dict(node.pipeline.assembly.stats)
+    n_old = sum(m.tool_id == "T1" for m in probe.frf)
+
+    probe.tool.publish(ToolChange(tool_id="T2"))
+    new_frf, rec = _answer_for(probe, spin_until, 20000.0, "T2")
+    after = dict(node.pipeline.assembly.stats)
+    assert after["spindle_builds"] == before["spindle_builds"], (before, after)
+    assert after["cache_misses"] == before["cache_misses"], (before, after)
+    assert after["tool_couplings"] > before["tool_couplings"]
+    assert after["cache_hits"] > before["cache_hits"]
+
+    _, H_old = frf_from_message(old_frf)
+    _, H_new = frf_from_message(new_frf)
+    # T2 (10/12 mm) is far more flexible than T1 (18/22 mm): its peak compliance is larger.
+    assert np.max(np.abs(H_new[:, 0, 0])) > 2.0 * np.max(np.abs(H_old[:, 0, 0]))
+    spin_until(lambda: False, 0.5)  # anything stale would arrive now
+    assert sum(m.tool_id == "T1" for m in probe.frf) == n_old, "the old tool's FRF was republished"
+    assert probe.frf[-1].tool_id == "T2" and probe.depth[-1].tool_id == "T2"
+    assert rec.recommended_depth_m <= 0.040  # capped at T2's flute length at most
+
+
+def test_late_subscriber_gets_the_latched_state(rig, ros_context):
+    node, probe, spin_until, publish_speed, ex = rig
+    publish_speed(15000.0)
+    _answer_for(probe, spin_until, 15000.0)
+    late = Probe(ros_context, namespace="")
+    ex.add_node(late.node)
+    try:
+        assert spin_until(lambda: late.frf and late.depth and late.lobes, 10.0)
+        assert len(late.frf) == 1 and late.frf[0].spindle_speed_rpm == 15000.0
+        assert late.depth[0].spindle_speed_rpm == 15000.0 and late.lobes[0].tool_id == "T1"
+    finally:
+        ex.remove_node(late.node)
+        late.node.destroy_node()
+
+
+def test_burst_of_speeds_is_coalesced(rig):
+    node, probe, spin_until, publish_speed, _ = rig
+    publish_speed(10000.0)
+    _answer_for(probe, spin_until, 10000.0)
+    c0, d0 = node.computations, len(probe.depth)
+    speeds = np.linspace(10100.0, 30000.0, 1000)
+    for v in speeds:
+        probe.speed.publish(Float64(data=float(v)))
+    _answer_for(probe, spin_until, float(speeds[-1]))
+    spin_until(lambda: node.inbox.pending() == 0 and node.state == "ok", 5.0)
+    recomputations = node.computations - c0
+    assert 1 <= recomputations <= 50, recomputations
+    assert len(probe.depth) - d0 == recomputations
+    assert node.inbox.pending() == 0
+    assert node.speed_messages >= 2  # received; most were overwritten in the inbox
+    _, values = probe.pipeline_status()
+    assert int(values["computations"]) == node.computations
+
+
+@pytest.mark.parametrize("bad, needle", [
+    (Float64(data=math.nan), "spindle_speed"), (Float64(data=math.inf), "spindle_speed"),
+    (Float64(data=-100.0), "spindle_speed"),
+    (ToolChange(tool_id="NOPE"), "NOPE"),
+    (ToolChange(tool_id="C1", flutes=2, diameter=0.01,
+                segments=[ToolSegment(length=0.05, outer_diameter=0.01, inner_diameter=0.02)]), "inner_diameter"),
+    # solid and valid, but a 3 mm radial depth does not fit a 2 mm cutter: impossible geometry
+    (ToolChange(tool_id="C2", flutes=2, diameter=0.002,
+                segments=[ToolSegment(length=0.03, outer_diameter=0.002)]), "radial_depth"),
+])
+def test_bad_input_reports_error_and_node_keeps_answering(rig, bad, needle):
+    node, probe, spin_until, publish_speed, _ = rig
+    publish_speed(12000.0)
+    _answer_for(probe, spin_until, 12000.0)
+    n_frf = len(probe.frf)
+    (probe.speed if isinstance(bad, Float64) else probe.tool).publish(bad)
+
+    def error_reported():
+        st, values = probe.pipeline_status()
+        return st is not None and st.level == DiagnosticStatus.ERROR and needle in values["last_error"]
+
+    assert spin_until(error_reported, 10.0), probe.pipeline_status()
+    assert len(probe.frf) == n_frf  # nothing published for the bad input; the latched state stays
+    assert node.tool.id == "T1"
+    publish_speed(14000.0)
+    _answer_for(probe, spin_until, 14000.0, "T1")
+    assert spin_until(lambda: probe.pipeline_status()[0].level == DiagnosticStatus.OK, 5.0)
+
+
+def test_parameter_updates_are_accepted_or_rejected(rig):
+    node, probe, spin_until, publish_speed, _ = rig
+    publish_speed(20000.0)
+    _, rec0 = _answer_for(probe, spin_until, 20000.0)
+
+    res = node.set_parameters([Parameter("safety_factor", value=0.5)])[0]
+    assert res.successful, res.reason
+    assert spin_until(lambda: probe.depth[-1].safety_factor == 0.5)
+    rec = probe.depth[-1]
+    assert rec.critical_depth_m == pytest.approx(rec0.critical_depth_m, rel=1e-12)
+    assert rec.recommended_depth_m == pytest.approx(min(0.5 * rec0.critical_depth_m, 0.045), rel=1e-12)
+
+    for name, value, needle in [("safety_factor", 1.5, "safety_factor"), ("speed_max_rpm", 5000.0, "speed_max_rpm"),
+                                ("milling", "sideways", "milling"), ("kt", -1.0, "kt"),
+                                ("model_file", "/nonexistent/model.yaml", "not found"),
+                                ("initial_tool", "NOPE", "NOPE")]:
+        res = node.set_parameters([Parameter(name, value=value)])[0]
+        assert not res.successful, name
+        assert needle in res.reason, (name, res.reason)
+    assert node.get_parameter("safety_factor").value == 0.5
+    res = node.set_parameters([Parameter("teeth", value="four")])[0]
+    assert not res.successful  # wrong type, refused by rclpy from the descriptor
+
+    # up-milling changes the numbers and the published lobes say so
+    assert node.set_parameters([Parameter("milling", value="up")])[0].successful
+    assert spin_until(lambda: probe.lobes and probe.lobes[-1].milling == "up")
+    up = Pipeline(load_model(DEFAULT_MODEL_PATH), _settings().validated(milling="up", safety_factor=0.5))
+    expected = up.compute(20000.0, "T1").recommendation.recommended_depth_m
+    assert spin_until(lambda: probe.depth[-1].recommended_depth_m == pytest.approx(expected, rel=1e-12))
