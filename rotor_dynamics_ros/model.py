@@ -443,7 +443,7 @@ class _Parser:
             if key not in value:
                 self.errors.append(f"{prefix}{key}: required")
                 ok = False
-        return dict(value) if ok else None
+        return {k: v for k, v in value.items() if k in allowed} if ok else None
 
     def sequence(self, value, path) -> list:
         if value is None:
