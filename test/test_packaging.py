@@ -1,0 +1,133 @@
+"""The repository builds as a ROS 2 workspace with colcon, and `ros2 run` finds every executable.
+
+colcon (colcon-core + colcon-ros from PyPI, in the venv) builds both packages, rotor_dynamics_msgs
+(ament_cmake, msg_defs/) and rotor_dynamics_ros (ament_python), into a temporary directory. The
+tests then source the generated install/local_setup.sh, as a ROS user would, and resolve each
+executable the way `ros2 run PKG EXE` does: `<get_package_prefix(PKG)>/lib/PKG/EXE`. There is no
+ros2 CLI on PyPI (see ../shared/notes/ros-from-pypi.md), so that lookup is reproduced here.
+
+This is the slowest test of the suite (a real CMake build of the interface package, ~20 s).
+"""
+from __future__ import annotations
+
+import json
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+VENV_BIN = Path(sys.executable).parent
+VENV = VENV_BIN.parent
+PKG = "rotor_dynamics_ros"
+MSGS = "rotor_dynamics_msgs"
+# Console scripts required by issue 2 / docs/design.md (entry points), module that provides each.
+EXECUTABLES = {
+    "rotor-dynamics": "rotor_dynamics_ros/cli.py",
+    "rotor_dynamics_node": "rotor_dynamics_ros/node.py",
+    "replay": "rotor_dynamics_ros/replay.py",
+}
+
+
+def _clean_env(**extra: str) -> dict[str, str]:
+    env = dict(os.environ)
+    # A jobserver inherited from `make test` would point the nested make at closed descriptors.
+    for name in ("MAKEFLAGS", "MFLAGS", "MAKELEVEL", "PYTHONPATH", "COLCON_PREFIX_PATH"):
+        env.pop(name, None)
+    # The venv plays the part of /opt/ros/jazzy: the underlay the workspace is built against.
+    env.update(AMENT_PREFIX_PATH=str(VENV), CMAKE_PREFIX_PATH=str(VENV),
+               PATH=f"{VENV_BIN}{os.pathsep}{env.get('PATH', '')}", **extra)
+    return env
+
+
+@pytest.fixture(scope="module")
+def workspace(tmp_path_factory, ros_domain_id):
+    """colcon build of both packages; returns (workspace dir, environment after sourcing local_setup.sh)."""
+    ws = tmp_path_factory.mktemp("colcon_ws")
+    cmd = [str(VENV_BIN / "colcon"), "--log-base", str(ws / "log"), "build",
+           # colcon stops descending at a package directory, so the nested msg package is named.
+           "--paths", str(ROOT), str(ROOT / "msg_defs"),
+           "--build-base", str(ws / "build"), "--install-base", str(ws / "install"),
+           "--event-handlers", "console_direct-",
+           "--cmake-args", f"-DCMAKE_PROJECT_INCLUDE={ROOT / 'cmake' / 'pypi_wheels_fix.cmake'}",
+           f"-DPython3_EXECUTABLE={sys.executable}", "-DBUILD_TESTING=OFF"]
+    env = _clean_env(ROS_DOMAIN_ID=str(ros_domain_id))
+    proc = subprocess.run(cmd, cwd=ws, env=env, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, f"colcon build failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
+    for pkg in (MSGS, PKG):
+        assert f"Finished <<< {pkg}" in proc.stdout, proc.stdout[-2000:]
+
+    # Source the workspace the way a user does (plain sh: colcon's setup.sh breaks under `set -u`).
+    dump = subprocess.run(["sh", "-c", f". '{ws / 'install' / 'local_setup.sh'}' && "
+                           f"'{sys.executable}' -c 'import json, os; print(json.dumps(dict(os.environ)))'"],
+                          cwd=ws, env=env, capture_output=True, text=True, timeout=120)
+    assert dump.returncode == 0, dump.stderr
+    return ws, json.loads(dump.stdout.strip().splitlines()[-1])
+
+
+def _run_python(env: dict[str, str], code: str) -> str:
+    # cwd away from the source tree: `python -c` puts the cwd first on sys.path.
+    proc = subprocess.run([sys.executable, "-c", code], cwd=env["COLCON_PREFIX_PATH"], env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    return proc.stdout.strip()
+
+
+def test_every_console_script_is_installed_where_ros2_run_looks(workspace):
+    ws, _ = workspace
+    lib = ws / "install" / PKG / "lib" / PKG
+    for exe in EXECUTABLES:
+        path = lib / exe
+        assert path.is_file(), f"{path} missing"
+        assert os.access(path, os.X_OK), f"{path} is not executable"
+    # ... and nothing else is declared: setup.py's console_scripts are exactly these.
+    installed = sorted(p.name for p in lib.iterdir())
+    assert installed == sorted(EXECUTABLES)
+
+
+def test_ament_index_finds_both_packages(workspace):
+    ws, env = workspace
+    found = json.loads(_run_python(env, (
+        "import json\n"
+        "from ament_index_python.packages import get_package_prefix, get_package_share_directory\n"
+        f"print(json.dumps({{p: [get_package_prefix(p), get_package_share_directory(p)] for p in ('{PKG}', '{MSGS}')}}))"
+    )))
+    for pkg in (PKG, MSGS):
+        prefix, share = map(Path, found[pkg])
+        assert prefix == ws / "install" / pkg
+        assert (share / "package.xml").is_file()
+    assert (Path(found[PKG][1]) / "config" / "ozsahin2014.yaml").is_file()
+
+
+def test_workspace_python_packages_come_from_the_install(workspace):
+    # The sourced workspace must shadow the venv's own copies, so the tests below test the build.
+    ws, env = workspace
+    files = json.loads(_run_python(env, (
+        "import json, rotor_dynamics_ros, rotor_dynamics_msgs.msg as m\n"
+        "m.ToolTipFrf(); m.CuttingRecommendation()\n"  # the C typesupport loads
+        "print(json.dumps([rotor_dynamics_ros.__file__, m.__file__]))"
+    )))
+    for f in files:
+        assert Path(f).is_relative_to(ws / "install"), f
+
+
+@pytest.mark.parametrize("exe", sorted(EXECUTABLES))
+def test_ros2_run_help_exits_zero(workspace, exe):
+    if not (ROOT / EXECUTABLES[exe]).exists():
+        pytest.skip(f"{EXECUTABLES[exe]} is not written yet")
+    _, env = workspace
+    # What `ros2 run rotor_dynamics_ros <exe>` executes:
+    path = _run_python(env, f"from ament_index_python.packages import get_package_prefix as g; "
+                            f"print(g('{PKG}') + '/lib/{PKG}/{exe}')")
+    proc = subprocess.run([path, "--help"], cwd=env["COLCON_PREFIX_PATH"], env=env, capture_output=True,
+                          text=True, timeout=120)
+    missing = re.search(r"ModuleNotFoundError: No module named '(rotor_dynamics_ros\.\w+)'", proc.stderr)
+    if proc.returncode != 0 and missing:
+        module_file = ROOT / (missing.group(1).replace(".", "/") + ".py")
+        if not module_file.exists():
+            pytest.skip(f"{exe} needs {missing.group(1)}, which is not written yet")
+    assert proc.returncode == 0, f"{path} --help exited {proc.returncode}:\n{proc.stderr[-2000:]}"
+    assert "usage:" in proc.stdout.lower()
