@@ -114,6 +114,14 @@ def test_workspace_python_packages_come_from_the_install(workspace):
         assert Path(f).is_relative_to(ws / "install"), f
 
 
+def test_installed_package_finds_its_default_model(workspace):
+    # config/*.yaml ships as data_files; the installed core must find it outside the source tree.
+    ws, env = workspace
+    path = Path(_run_python(env, "from rotor_dynamics_ros.model import DEFAULT_MODEL_PATH as p; print(p)"))
+    assert path.resolve() == (ws / "install" / PKG / "share" / PKG / "config" / "ozsahin2014.yaml").resolve()
+    assert path.is_file()
+
+
 @pytest.mark.parametrize("exe", sorted(EXECUTABLES))
 def test_ros2_run_help_exits_zero(workspace, exe):
     if not (ROOT / EXECUTABLES[exe]).exists():
