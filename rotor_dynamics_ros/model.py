@@ -31,8 +31,22 @@ __all__ = [
     "tool_from_segments",
 ]
 
-DEFAULT_MODEL_PATH = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))),
-                                  "config", "ozsahin2014.yaml")
+
+
+def _default_model_path() -> str:
+    # Source tree (and editable installs): <repo>/config. Installed by colcon/ament: the data file
+    # lands in <prefix>/share/rotor_dynamics_ros/config, the package in <prefix>/lib/pythonX.Y/site-packages.
+    here = os.path.dirname(os.path.abspath(__file__))
+    source = os.path.join(os.path.dirname(here), "config", "ozsahin2014.yaml")
+    installed = os.path.join(here, *[os.pardir] * 4, "share", "rotor_dynamics_ros", "config",
+                             "ozsahin2014.yaml")
+    for candidate in (source, os.path.normpath(installed)):
+        if os.path.isfile(candidate):
+            return candidate
+    return source
+
+
+DEFAULT_MODEL_PATH = _default_model_path()
 
 
 class ModelError(ValueError):
@@ -41,7 +55,7 @@ class ModelError(ValueError):
     def __init__(self, errors: Iterable[str], source: str = ""):
         self.errors = list(errors)
         self.source = source
-        head = f"invalid model {source}: " if source else "invalid model: "
+        head = f"model {source}: " if source else ""
         super().__init__(head + "; ".join(self.errors))
 
 
@@ -583,9 +597,9 @@ def load_model(path=None) -> Model:
         with open(path, encoding="utf-8") as fh:
             text = fh.read()
     except FileNotFoundError:
-        raise ModelError([f"file not found: {path}"], path) from None
+        raise ModelError(["file not found"], path) from None
     except OSError as exc:
-        raise ModelError([f"cannot read {path}: {exc.strerror or exc}"], path) from None
+        raise ModelError([f"cannot read: {exc.strerror or exc}"], path) from None
     return parse_model(text, source=path)
 
 

@@ -21,7 +21,8 @@ import scipy.linalg
 
 from .fem import DEFAULT_MAX_ELEMENT_LENGTH, FemSystem, model_fem_system
 
-__all__ = ["Mode", "Campbell", "natural_modes", "model_modes", "campbell", "whirl_ratio", "PLANAR_LIMIT"]
+__all__ = ["Mode", "Campbell", "Peak", "natural_modes", "model_modes", "campbell", "whirl_ratio", "frf_peaks",
+           "PLANAR_LIMIT"]
 
 PLANAR_LIMIT = 0.05  # |r| below this is labelled planar: the orbit is a line within ~3° of ellipse width
 
@@ -121,3 +122,29 @@ def campbell(model, tool, speed_rpm, fmax_hz: float = 4500.0,
         for j, mode in enumerate(modes):
             freq[i, j], ratio[i, j], whirl[i, j] = mode.frequency_hz, mode.whirl_ratio, mode.whirl
     return Campbell(speeds, freq, ratio, whirl)
+
+
+@dataclass(frozen=True)
+class Peak:
+    """A resonance peak of an FRF magnitude: frequency_hz (parabolic fit of log|H| over the three
+    grid points around the maximum) and magnitude (m/N) at the grid maximum."""
+
+    frequency_hz: float
+    magnitude: float
+
+
+def frf_peaks(frequency_hz, magnitude, min_prominence: float = 0.05) -> list:
+    """Peaks of ``magnitude`` (n,) over ``frequency_hz`` (n,), uniform grid, whose prominence in
+    log10|H| exceeds ``min_prominence`` (0.05 decades ≈ 12 %), sorted by frequency."""
+    from scipy.signal import find_peaks
+
+    f = np.asarray(frequency_hz, float)
+    logm = np.log10(np.maximum(np.asarray(magnitude, float), np.finfo(float).tiny))
+    idx, _ = find_peaks(logm, prominence=min_prominence)
+    peaks = []
+    for i in idx:
+        a, b, c = logm[i - 1], logm[i], logm[i + 1]
+        den = a - 2 * b + c
+        shift = 0.5 * (a - c) / den if den != 0 else 0.0
+        peaks.append(Peak(float(f[i] + shift * (f[i + 1] - f[i - 1]) / 2), float(10 ** b)))
+    return peaks
