@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -154,6 +155,18 @@ class Lobes:
     cutting: CuttingConditions
     oriented_frf: np.ndarray = field(repr=False)  # Φ0 = [α][Φ], (m, 2, 2), feed frame
 
+    @cached_property
+    def segments(self) -> tuple[np.ndarray, ...]:
+        """Valid lobe segments between consecutive frequencies, computed once per Lobes:
+        (flat index, n0, n1, a0, a1), flat index over (K, 2, m − 1)."""
+        shape = self.speed_rpm[:, :, :-1].shape
+        n0 = self.speed_rpm[:, :, :-1].ravel()
+        n1 = self.speed_rpm[:, :, 1:].ravel()
+        a0 = np.broadcast_to(self.depth_limit_m[:, :-1], shape).ravel()
+        a1 = np.broadcast_to(self.depth_limit_m[:, 1:], shape).ravel()
+        seg = np.flatnonzero(np.isfinite(a0) & np.isfinite(a1) & np.isfinite(n0) & np.isfinite(n1))
+        return seg, n0[seg], n1[seg], a0[seg], a1[seg]
+
     def points(self) -> dict[str, np.ndarray]:
         """The physical lobe points flattened: speed_rpm, depth_limit_m, chatter_frequency_hz, lobe."""
         k_count = self.lobe_index.size
@@ -285,14 +298,7 @@ def stability_boundary(lobes: Lobes, speed_rpm, label: str = "") -> Boundary:
     s = check_speed_grid(speed_rpm)
     order = np.argsort(s, kind="stable")
     ss = s[order]
-    n0 = lobes.speed_rpm[:, :, :-1].ravel()
-    n1 = lobes.speed_rpm[:, :, 1:].ravel()
-    d = lobes.depth_limit_m
-    a0 = np.broadcast_to(d[:, :-1], lobes.speed_rpm[:, :, :-1].shape).ravel()
-    a1 = np.broadcast_to(d[:, 1:], lobes.speed_rpm[:, :, 1:].shape).ravel()
-    valid = np.isfinite(a0) & np.isfinite(a1) & np.isfinite(n0) & np.isfinite(n1)
-    seg = np.flatnonzero(valid)
-    n0, n1, a0, a1 = n0[seg], n1[seg], a0[seg], a1[seg]
+    seg, n0, n1, a0, a1 = lobes.segments
     lo = np.searchsorted(ss, np.minimum(n0, n1), side="left")
     hi = np.searchsorted(ss, np.maximum(n0, n1), side="right")
     count = hi - lo
@@ -351,3 +357,16 @@ def turning_lobes(frequency_hz, G, kf: float, n_lobes: int = 20) -> Lobes:
     keep = f > 0
     phi0 = np.array([[-4 * np.pi, 0.0], [0.0, 0.0]]) @ h[keep]
     return lobes_from_oriented_frf(f[keep], phi0, cutting, n_lobes)
+
+
+_RECOMMEND_NAMES = ("Recommendation", "recommend", "SpeedDependentBoundary", "speed_dependent_boundary",
+                    "interpolation_error")
+
+
+def __getattr__(name):
+    # The design contract names these in stability; they live in recommend.py (file size).
+    if name in _RECOMMEND_NAMES:
+        from rotor_dynamics_ros import recommend as _recommend
+
+        return getattr(_recommend, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

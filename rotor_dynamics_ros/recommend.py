@@ -1,0 +1,287 @@
+"""Speed-dependent stability boundaries and the depth-of-cut recommendation (ROS-free core).
+
+Speed-dependent FRFs: the FRF is computed on a grid of "FRF speeds" (nodes) spanning the speed range,
+at most ``frf_speed_step_rpm`` apart. Each node FRF gives a full ZOA boundary; at a speed s between nodes
+n_j ≤ s ≤ n_{j+1} the depth limit is the linear interpolation, in speed, of the two node boundaries
+evaluated at s. The exact answer would be the boundary of FRF(s) evaluated at s;
+``interpolation_error`` measures the difference at the interval midpoints, where it is largest.
+See docs/stability.md for why the default step is fine enough.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from rotor_dynamics_ros.stability import (
+    Boundary,
+    CuttingConditions,
+    Lobes,
+    check_speed_grid,
+    stability_boundary,
+    zoa_lobes,
+)
+
+DEFAULT_FRF_SPEED_STEP_RPM = 2500.0
+
+
+def _frf_arrays(result):
+    """Accept a ToolTipFrf-like object (frequency_hz, H) or a (frequency_hz, H) pair."""
+    if hasattr(result, "frequency_hz") and hasattr(result, "H"):
+        return result.frequency_hz, result.H
+    frequency_hz, H = result
+    return frequency_hz, H
+
+
+def frf_speed_nodes(speed_min_rpm: float, speed_max_rpm: float, step_rpm: float) -> np.ndarray:
+    """Evenly spaced FRF speeds from min to max, at most step_rpm apart (always both ends)."""
+    if not (step_rpm > 0 and math.isfinite(step_rpm)):
+        raise ValueError(f"frf_speed_step_rpm: must be > 0, got {step_rpm!r}")
+    count = max(int(math.ceil((speed_max_rpm - speed_min_rpm) / step_rpm - 1e-9)), 1) + 1
+    return np.linspace(speed_min_rpm, speed_max_rpm, count)
+
+
+def _interpolate_nodes(nodes: np.ndarray, node_lobes, speeds: np.ndarray):
+    """Depth, chatter frequency, lobe at `speeds`: the node boundaries on each side, linear in speed
+    (clamped to the end nodes outside their range)."""
+    depth = np.full(speeds.size, np.inf)
+    freq = np.full(speeds.size, np.nan)
+    lobe = np.full(speeds.size, -1, dtype=int)
+    if nodes.size == 1:
+        b = stability_boundary(node_lobes[0], speeds)
+        return b.depth_limit_m, b.chatter_frequency_hz, b.lobe
+    j = np.clip(np.searchsorted(nodes, speeds, side="right") - 1, 0, nodes.size - 2)
+    for i in np.unique(j):
+        sel = np.flatnonzero(j == i)
+        s = speeds[sel]
+        left = stability_boundary(node_lobes[i], s)
+        right = stability_boundary(node_lobes[i + 1], s)
+        w = np.clip((s - nodes[i]) / (nodes[i + 1] - nodes[i]), 0.0, 1.0)
+        with np.errstate(invalid="ignore"):
+            d = (1 - w) * left.depth_limit_m + w * right.depth_limit_m
+        depth[sel] = np.where(np.isnan(d), np.inf, d)
+        near_left = w < 0.5
+        freq[sel] = np.where(near_left, left.chatter_frequency_hz, right.chatter_frequency_hz)
+        lobe[sel] = np.where(near_left, left.lobe, right.lobe)
+    return depth, freq, lobe
+
+
+@dataclass(frozen=True)
+class SpeedDependentBoundary:
+    """boundary: FRF at each speed (interpolated between node FRFs), label "rotating";
+    idle: the same cut with the FRF at 0 rpm everywhere (label "idle"), or None;
+    frf_speeds_rpm (J,): the node speeds; node_lobes: the J Lobes; timings_s: seconds per stage.
+    speed_rpm, depth_limit_m, chatter_frequency_hz, lobe: those of `boundary`.
+    """
+
+    boundary: Boundary
+    idle: Boundary | None
+    frf_speeds_rpm: np.ndarray
+    node_lobes: tuple = field(repr=False, default=())
+    timings_s: dict = field(default_factory=dict)
+
+    speed_rpm = property(lambda self: self.boundary.speed_rpm)
+    depth_limit_m = property(lambda self: self.boundary.depth_limit_m)
+    chatter_frequency_hz = property(lambda self: self.boundary.chatter_frequency_hz)
+    lobe = property(lambda self: self.boundary.lobe)
+    cutting = property(lambda self: self.boundary.cutting)
+
+    def at(self, speed_rpm) -> Boundary:
+        """The rotating boundary evaluated at any speeds (p,), by the same node interpolation."""
+        s = check_speed_grid(speed_rpm)
+        depth, freq, lobe = _interpolate_nodes(self.frf_speeds_rpm, self.node_lobes, s)
+        return Boundary(s, depth, freq, lobe, self.boundary.cutting, "rotating")
+
+
+def speed_dependent_boundary(frf_at_speed, speed_grid_rpm, cutting: CuttingConditions, *,
+                             speed_rpm=None, H_workpiece=None, idle: bool = True) -> SpeedDependentBoundary:
+    """Stability boundary where each speed uses the FRF at (about) that speed.
+
+    frf_at_speed: callable speed_rpm -> ToolTipFrf (or (frequency_hz, H)), H (n, 2, 2) m/N.
+    speed_grid_rpm (J,): the FRF speeds (nodes), e.g. frf_speed_nodes(min, max, 2500).
+    speed_rpm (p,): output speeds (default 501 points over the nodes' range).
+    Returns the rotating and (if idle) the idle-FRF boundary, with seconds per stage in timings_s.
+    """
+    nodes = np.unique(check_speed_grid(speed_grid_rpm, "speed_grid_rpm"))
+    if speed_rpm is None:
+        grid = np.linspace(nodes[0], nodes[-1], 501) if nodes.size > 1 else nodes.copy()
+    else:
+        grid = check_speed_grid(speed_rpm)
+    lo = float(min(grid.min(), nodes[0]))
+    timings = {"frf": 0.0, "lobes": 0.0, "boundary": 0.0}
+
+    def lobes_at(speed):
+        t0 = time.perf_counter()
+        f, h = _frf_arrays(frf_at_speed(float(speed)))
+        t1 = time.perf_counter()
+        lobes = zoa_lobes(f, h, cutting, H_workpiece=H_workpiece, speed_min_rpm=lo)
+        timings["frf"] += t1 - t0
+        timings["lobes"] += time.perf_counter() - t1
+        return lobes
+
+    node_lobes = tuple(lobes_at(s) for s in nodes)
+    t0 = time.perf_counter()
+    depth, freq, lobe = _interpolate_nodes(nodes, node_lobes, grid)
+    timings["boundary"] += time.perf_counter() - t0
+    rotating = Boundary(grid, depth, freq, lobe, cutting, "rotating")
+    idle_boundary = None
+    if idle:
+        idle_lobes = lobes_at(0.0)
+        t0 = time.perf_counter()
+        idle_boundary = stability_boundary(idle_lobes, grid, label="idle")
+        timings["boundary"] += time.perf_counter() - t0
+    return SpeedDependentBoundary(rotating, idle_boundary, nodes, node_lobes, timings)
+
+
+def interpolation_error(frf_at_speed, result: SpeedDependentBoundary, cutting: CuttingConditions,
+                        H_workpiece=None) -> dict:
+    """Check the node grid: at the grid speed nearest each node-interval midpoint, compare the
+    interpolated depth with the exact one (boundary of the FRF computed at that very speed).
+
+    Returns speeds_rpm, interpolated_m, exact_m and max_relative_error.
+    """
+    b = result.boundary
+    nodes = result.frf_speeds_rpm
+    mids = 0.5 * (nodes[:-1] + nodes[1:]) if nodes.size > 1 else nodes
+    idx = np.unique([int(np.argmin(np.abs(b.speed_rpm - m))) for m in mids])
+    speeds = b.speed_rpm[idx]
+    exact = []
+    for s in speeds:
+        f, h = _frf_arrays(frf_at_speed(float(s)))
+        lobes = zoa_lobes(f, h, cutting, H_workpiece=H_workpiece, speed_min_rpm=float(b.speed_rpm.min()))
+        exact.append(stability_boundary(lobes, [s]).depth_limit_m[0])
+    exact = np.array(exact)
+    interp = b.depth_limit_m[idx]
+    rel = np.abs(interp - exact) / exact
+    return {"speeds_rpm": speeds, "interpolated_m": interp, "exact_m": exact,
+            "max_relative_error": float(np.max(rel)) if rel.size else 0.0}
+
+
+@dataclass(frozen=True)
+class Recommendation:
+    """Depth-of-cut advice at one spindle speed. Depths in m, speeds in rev/min.
+
+    critical_depth_m: ZOA limit at spindle_speed_rpm; recommended_depth_m = min(critical × safety_factor,
+    flute_length); best_speed_rpm: deepest recommended cut in [speed_min_rpm, speed_max_rpm], ties within
+    tie_tolerance (relative) going to the speed closest to the current one; best_speed_depth_m: the
+    recommended depth there, best_speed_critical_depth_m its critical depth.
+    """
+
+    spindle_speed_rpm: float
+    critical_depth_m: float
+    recommended_depth_m: float
+    safety_factor: float
+    chatter_frequency_hz: float
+    lobe_index: int
+    best_speed_rpm: float
+    best_speed_depth_m: float
+    best_speed_critical_depth_m: float
+    speed_min_rpm: float
+    speed_max_rpm: float
+    feed_angle_deg: float
+    depth_capped_by_flute_length: bool
+    flute_length_m: float | None = None
+
+    @property
+    def speed_rpm(self) -> float:
+        return self.spindle_speed_rpm
+
+    def as_dict(self) -> dict:
+        return {k: getattr(self, k) for k in self.__dataclass_fields__}
+
+
+def _usable(depth, safety_factor, flute_length):
+    d = np.asarray(depth, dtype=float) * safety_factor
+    return d if flute_length is None else np.minimum(d, flute_length)
+
+
+def recommend(source, speed_rpm: float, *, speed_min_rpm: float | None = None,
+              speed_max_rpm: float | None = None, speed_step_rpm: float | None = None,
+              safety_factor: float = 0.8, flute_length: float | None = None,
+              boundary: Boundary | None = None, tie_tolerance: float = 0.02) -> Recommendation:
+    """Critical and recommended depth at speed_rpm, and the best speed in the range.
+
+    source: one of
+      - Lobes (from the FRF at speed_rpm): critical depth evaluated exactly at speed_rpm;
+      - SpeedDependentBoundary: critical depth by its node interpolation at speed_rpm (exact for it);
+        its boundary is the search boundary;
+      - Boundary: critical depth linearly interpolated on its grid (put speed_rpm on the grid).
+    boundary: a precomputed search boundary; with it (or a SpeedDependentBoundary) the call costs one
+    or two single-speed evaluations. Otherwise the boundary of the Lobes is computed on
+    [speed_min_rpm, speed_max_rpm] (default ±50 % of speed_rpm) with speed_step_rpm (default 1/500 of it).
+    """
+    for name, value in (("speed_rpm", speed_rpm), ("safety_factor", safety_factor)):
+        if not (isinstance(value, (int, float, np.floating, np.integer)) and math.isfinite(value)):
+            raise ValueError(f"{name}: must be a finite number, got {value!r}")
+    if speed_rpm <= 0:
+        raise ValueError(f"speed_rpm: must be > 0 rpm, got {speed_rpm!r}")
+    if not 0 < safety_factor <= 1:
+        raise ValueError(f"safety_factor: must be in (0, 1], got {safety_factor!r}")
+    if flute_length is not None and not (flute_length > 0 and math.isfinite(flute_length)):
+        raise ValueError(f"flute_length: must be > 0 m or None, got {flute_length!r}")
+    if not 0 <= tie_tolerance < 1:
+        raise ValueError(f"tie_tolerance: must be in [0, 1), got {tie_tolerance!r}")
+    if isinstance(source, SpeedDependentBoundary):
+        here = source.at([speed_rpm])
+        boundary = source.boundary if boundary is None else boundary
+    elif isinstance(source, Lobes):
+        here = stability_boundary(source, [speed_rpm])
+    elif isinstance(source, Boundary):
+        order = np.argsort(source.speed_rpm)
+        sp, dp = source.speed_rpm[order], source.depth_limit_m[order]
+        i = int(np.argmin(np.abs(sp - speed_rpm)))
+        here = Boundary(np.array([float(speed_rpm)]), np.array([np.interp(speed_rpm, sp, dp)]),
+                        source.chatter_frequency_hz[order][i:i + 1], source.lobe[order][i:i + 1],
+                        source.cutting)
+        boundary = source if boundary is None else boundary
+    else:
+        raise ValueError(f"source: must be Lobes, Boundary or SpeedDependentBoundary, got {type(source).__name__}")
+    if boundary is not None:
+        lo_default, hi_default = float(boundary.speed_rpm.min()), float(boundary.speed_rpm.max())
+    else:
+        lo_default, hi_default = 0.5 * speed_rpm, 1.5 * speed_rpm
+    lo = lo_default if speed_min_rpm is None else float(speed_min_rpm)
+    hi = hi_default if speed_max_rpm is None else float(speed_max_rpm)
+    if not (0 < lo <= hi and math.isfinite(hi)):
+        raise ValueError(f"speed_min_rpm, speed_max_rpm: need 0 < min ≤ max, got {lo!r}, {hi!r}")
+    if boundary is None:
+        step = (hi - lo) / 500 if speed_step_rpm is None else float(speed_step_rpm)
+        if hi > lo and not step > 0:
+            raise ValueError(f"speed_step_rpm: must be > 0, got {speed_step_rpm!r}")
+        grid = np.arange(lo, hi + 0.5 * step, step) if hi > lo else np.array([lo])
+        boundary = stability_boundary(source, grid)
+    critical = float(here.depth_limit_m[0])
+    usable_here = float(_usable(critical, safety_factor, flute_length))
+    inside = (boundary.speed_rpm >= lo) & (boundary.speed_rpm <= hi)
+    speeds = boundary.speed_rpm[inside]
+    crit = boundary.depth_limit_m[inside]
+    if lo <= speed_rpm <= hi:  # the current speed competes with its exact value
+        speeds = np.append(speeds, speed_rpm)
+        crit = np.append(crit, critical)
+    if speeds.size == 0:
+        raise ValueError(f"boundary: no speeds inside [{lo}, {hi}] rpm")
+    usable = _usable(crit, safety_factor, flute_length)
+    top = float(np.max(usable))
+    near = usable >= top * (1 - tie_tolerance) if math.isfinite(top) else usable == top
+    cand = np.flatnonzero(near)
+    pick = cand[np.argmin(np.abs(speeds[cand] - speed_rpm))]
+    capped = flute_length is not None and critical * safety_factor > flute_length
+    cutting = here.cutting if here.cutting is not None else boundary.cutting
+    return Recommendation(
+        spindle_speed_rpm=float(speed_rpm),
+        critical_depth_m=critical,
+        recommended_depth_m=usable_here,
+        safety_factor=float(safety_factor),
+        chatter_frequency_hz=float(here.chatter_frequency_hz[0]),
+        lobe_index=int(here.lobe[0]),
+        best_speed_rpm=float(speeds[pick]),
+        best_speed_depth_m=float(usable[pick]),
+        best_speed_critical_depth_m=float(crit[pick]),
+        speed_min_rpm=lo,
+        speed_max_rpm=hi,
+        feed_angle_deg=float(cutting.feed_angle_deg) if cutting is not None else 0.0,
+        depth_capped_by_flute_length=bool(capped),
+        flute_length_m=None if flute_length is None else float(flute_length),
+    )
