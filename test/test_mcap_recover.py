@@ -1,0 +1,198 @@
+"""mcap-recover keeps every complete record of a truncated session file.
+
+The expected counts come from the intact file's own chunk index (read with mcap's SeekingReader), or
+from what a killed child process reported having written before the recorder's thread flushed it,
+not from the recovery code.
+"""
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+from mcap.reader import make_reader
+from mcap.stream_reader import StreamReader
+from rclpy.serialization import serialize_message
+from rosbags.highlevel import AnyReader
+from std_msgs.msg import Float64
+
+from rotor_dynamics_ros.cli import main as cli_main
+from rotor_dynamics_ros.mcap_recover import McapFileError, recover
+from rotor_dynamics_ros.recording import SessionRecorder
+
+CONFIG = {"model_yaml": "name: m\n", "model_file": "m.yaml", "parameters": {}}
+
+
+def rosbags_values(path) -> list[float]:
+    with AnyReader([Path(path)]) as reader:
+        return [reader.deserialize(raw, c.msgtype).data for c, _, raw in reader.messages()]
+
+
+def chunked_session(directory, chunks=8, per_chunk=20) -> str:
+    """A complete file with exactly ``chunks`` chunks of ``per_chunk`` messages (values 0, 1, ...)."""
+    rec = SessionRecorder(directory, "n", max_file_mb=0, config=CONFIG, flush_period_s=3600)
+    rec.add_channel("/spindle_speed", "std_msgs/msg/Float64", None)
+    rec.start()
+    for i in range(chunks * per_chunk):
+        rec.write("/spindle_speed", serialize_message(Float64(data=float(i))), 1_000 + i)
+        if (i + 1) % per_chunk == 0:
+            rec.flush()
+    rec.close()
+    return rec.path
+
+
+def test_complete_file_nothing_lost(tmp_path):
+    src = chunked_session(tmp_path, chunks=3)
+    report = recover(src, tmp_path / "fixed.mcap")
+    assert (report.messages, report.channels, report.schemas, report.complete, report.lost) == (60, 1, 1, True, False)
+    assert "nothing lost" in report.summary()
+    assert rosbags_values(tmp_path / "fixed.mcap") == [float(i) for i in range(60)]
+    with open(tmp_path / "fixed.mcap", "rb") as f:
+        meta = {r.name: r.metadata for r in make_reader(f).iter_metadata()}
+    assert meta["rotor_dynamics_session"]["model_yaml"] == "name: m\n"
+    assert yaml.safe_load(meta["rosbag2"]["serialized_metadata"])["message_count"] == 60
+
+
+def test_truncation_anywhere_keeps_the_complete_chunks(tmp_path):
+    src = chunked_session(tmp_path, chunks=8, per_chunk=20)
+    data = Path(src).read_bytes()
+    with open(src, "rb") as f:
+        index = sorted(make_reader(f).get_summary().chunk_indexes, key=lambda c: c.chunk_start_offset)
+    assert len(index) == 8
+    # a chunk record is followed by its message index records; the chunk itself is what holds messages
+    cuts = []
+    for c in index:
+        end = c.chunk_start_offset + c.chunk_length
+        cuts += [c.chunk_start_offset + c.chunk_length // 2, end, end - 1]
+    for cut in cuts:
+        broken = tmp_path / "broken.mcap"
+        broken.write_bytes(data[:cut])
+        expected = 20 * sum(c.chunk_start_offset + c.chunk_length <= cut for c in index)
+        report = recover(broken, tmp_path / "fixed.mcap")
+        assert report.messages == expected, cut
+        assert report.lost and not report.complete and "truncated" in report.summary()
+        if expected:
+            assert rosbags_values(tmp_path / "fixed.mcap") == [float(i) for i in range(expected)]
+
+
+def test_corrupt_chunk_is_skipped_and_reported(tmp_path):
+    src = chunked_session(tmp_path, chunks=4)
+    with open(src, "rb") as f:
+        index = sorted(make_reader(f).get_summary().chunk_indexes, key=lambda c: c.chunk_start_offset)
+    data = bytearray(Path(src).read_bytes())
+    second = index[1]
+    data[second.chunk_start_offset + second.chunk_length - 3] ^= 0xFF  # inside the compressed records
+    broken = tmp_path / "corrupt.mcap"
+    broken.write_bytes(bytes(data))
+    report = recover(broken, tmp_path / "fixed.mcap")
+    assert report.corrupt_chunks == 1 and report.messages == 60 and report.lost
+    assert rosbags_values(tmp_path / "fixed.mcap") == [float(i) for i in list(range(20)) + list(range(40, 80))]
+
+
+RECORDER_SCRIPT = textwrap.dedent("""
+    import sys, time
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import Float64
+    from rotor_dynamics_ros.recording import SessionRecorder
+    rec = SessionRecorder(sys.argv[1], "killed", max_file_mb=0, flush_period_s=0.2,
+                          config={"model_yaml": "name: k", "model_file": "k.yaml", "parameters": {}})
+    rec.add_channel("/spindle_speed", "std_msgs/msg/Float64", None)
+    print(rec.start(), flush=True)
+    for i in range(300):
+        rec.write("/spindle_speed", serialize_message(Float64(data=float(i))), time.time_ns())
+    print("wrote 300", flush=True)
+    sys.stdin.readline()  # phase 2: keep recording until killed
+    i = 300
+    while True:
+        rec.write("/spindle_speed", serialize_message(Float64(data=float(i))), time.time_ns())
+        print(i, flush=True)
+        i += 1
+        time.sleep(0.002)
+""")
+
+
+def count_on_disk(path) -> int:
+    n = 0
+    try:
+        with open(path, "rb") as f:
+            for r in StreamReader(f).records:
+                n += type(r).__name__ == "Message"
+    except Exception:
+        pass
+    return n
+
+
+def test_kill9_of_a_recording_process_then_recover(tmp_path):
+    proc = subprocess.Popen([sys.executable, "-c", RECORDER_SCRIPT, str(tmp_path)], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, text=True)
+    try:
+        path = proc.stdout.readline().strip()
+        assert proc.stdout.readline().strip() == "wrote 300"
+        deadline = time.monotonic() + 20.0  # the recorder's own thread flushes; nobody calls flush()
+        while count_on_disk(path) < 300 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert count_on_disk(path) == 300
+        proc.stdin.write("go\n")
+        proc.stdin.flush()
+        last = -1
+        while last < 600:
+            last = int(proc.stdout.readline())
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    with pytest.raises(Exception):  # the seeking reader (and rosbags) cannot open the killed file
+        with AnyReader([Path(path)]) as reader:
+            list(reader.messages())
+    fixed = tmp_path / "fixed.mcap"
+    report = recover(path, fixed)
+    values = rosbags_values(fixed)
+    assert values == [float(i) for i in range(len(values))]  # a gap-free prefix
+    assert 300 <= len(values) <= last + 1 and report.messages == len(values)
+    assert report.lost and not report.complete
+
+
+@pytest.mark.parametrize("content, message", [
+    (b"", "empty"),
+    (os.urandom(64), "not an MCAP file"),
+    (b"name: a yaml file\n" * 4, "not an MCAP file"),
+    (b"\x89MCAP0\r\n", "truncated before the end of the MCAP header"),
+    (b"\x89MCAP0", "truncated inside the MCAP magic"),
+    (b"\x89MCAP0\r\n\x05" + (4).to_bytes(8, "little") + b"abcd", "first record"),
+])
+def test_bad_inputs_give_clear_errors(tmp_path, content, message):
+    broken = tmp_path / "bad.mcap"
+    broken.write_bytes(content)
+    with pytest.raises(McapFileError, match=message):
+        recover(broken, tmp_path / "out.mcap")
+    assert not (tmp_path / "out.mcap").exists() and not (tmp_path / "out.mcap.part").exists()
+
+
+def test_refuses_to_overwrite_its_input_and_missing_files(tmp_path):
+    src = chunked_session(tmp_path, chunks=1)
+    with pytest.raises(McapFileError, match="FIXED must be a new file"):
+        recover(src, src)
+    with pytest.raises(McapFileError, match="cannot read"):
+        recover(tmp_path / "missing.mcap", tmp_path / "out.mcap")
+
+
+def test_cli_mcap_recover(tmp_path, capsys):
+    src = chunked_session(tmp_path, chunks=2)
+    broken = tmp_path / "broken.mcap"
+    broken.write_bytes(Path(src).read_bytes()[:-100])  # footer and summary cut off
+    assert cli_main(["mcap-recover", str(broken), str(tmp_path / "fixed.mcap")]) == 0
+    out = capsys.readouterr().out
+    assert "recovered 40 messages on 1 channels" in out and "lost: the source is truncated" in out
+    (tmp_path / "empty.mcap").write_bytes(b"")
+    assert cli_main(["mcap-recover", str(tmp_path / "empty.mcap"), str(tmp_path / "x.mcap")]) == 2
+    err = capsys.readouterr().err
+    assert "mcap-recover: error:" in err and "empty.mcap" in err and "empty" in err
