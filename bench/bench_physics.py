@@ -1,0 +1,142 @@
+"""Physics benchmark: tool-tip FRF cost by method, tool swap at a cached speed, scaling.
+
+Run:  .venv/bin/python bench/bench_physics.py [--quick]
+Prints a table and writes bench/results/physics.json. All ratios are measured in the same run on the
+same frequency grid. Targets (issue 3): full assembly FRF (analytical) <= 0.1 s for 9001 frequencies
+and >= 50x faster than FEM; tool swap at a cached speed <= 10 ms. The paper: 102 s for the full
+analysis, 21 s after a tool swap, 1500 s in ANSYS.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import sys
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+sys.path.insert(0, os.path.dirname(HERE))
+
+from rotor_dynamics_ros import __version__  # noqa: E402
+from rotor_dynamics_ros.assembly import Assembly  # noqa: E402
+from rotor_dynamics_ros.fem import DEFAULT_MAX_ELEMENT_LENGTH, fem_tool_tip_frf, model_fem_system  # noqa: E402
+from rotor_dynamics_ros.model import Model, Segment, load_model  # noqa: E402
+
+SPEED = 40000.0
+
+
+def _time(fn, repeat):
+    """Median and minimum wall time of ``repeat`` calls, s."""
+    times = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), min(times)
+
+
+def _grid(n):
+    return np.linspace(0.0, 4500.0, n)
+
+
+def _split(model: Model, parts: int) -> Model:
+    """The same spindle cut into ``parts`` equal segments each (identical physics, more couplings)."""
+    segs = tuple(Segment(s.length / parts, s.outer_diameter, s.inner_diameter, s.material)
+                 for s in model.spindle_segments for _ in range(parts))
+    return Model(model.name, model.material, segs, model.bearings, model.holder_segments, model.tools,
+                 model.holder_joint, model.source_text)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="fewer repeats (a smoke run)")
+    ap.add_argument("--out", default=os.path.join(HERE, "results", "physics.json"))
+    args = ap.parse_args(argv)
+    rep = 2 if args.quick else 5
+    model = load_model()
+    f = _grid(9001)
+    rows, result = [], {"speed_rpm": SPEED, "n_frequencies": f.size, "tool": "T1"}
+
+    # --- full assembly FRF, cold (a fresh Assembly: spindle + bearings + holder + tool) -----------
+    for method in ("analytical", "exact"):
+        med, best = _time(lambda: Assembly(model).tool_tip_frf("T1", SPEED, f, method=method), rep)
+        result[f"full_{method}_s"] = med
+        rows.append((f"full assembly FRF, {method}", f.size, med, best))
+    fem_nodes = model_fem_system(model, "T1", SPEED).node_z.size
+    med, best = _time(lambda: fem_tool_tip_frf(model, "T1", SPEED, f), max(1, rep // 2))
+    result["full_fem_s"] = med
+    result["fem_nodes"] = fem_nodes
+    result["fem_max_element_length_m"] = DEFAULT_MAX_ELEMENT_LENGTH
+    rows.append((f"full assembly FRF, fem ({fem_nodes} nodes)", f.size, med, best))
+    result["fem_over_analytical"] = result["full_fem_s"] / result["full_analytical_s"]
+    result["fem_over_exact"] = result["full_fem_s"] / result["full_exact_s"]
+
+    # --- tool swap at a cached speed ------------------------------------------------------------
+    asm = Assembly(model)
+    asm.tool_tip_frf("T1", SPEED, f)  # builds and caches the spindle side at this speed and grid
+    tools = iter(["T2", "T1"] * (5 * rep))
+    med, best = _time(lambda: asm.tool_tip_frf(next(tools), SPEED, f), 5 * rep)
+    result["tool_swap_s"] = med
+    result["assembly_stats"] = dict(asm.stats)
+    rows.append(("tool swap at a cached speed, analytical", f.size, med, best))
+
+    # --- scaling with the number of frequencies -----------------------------------------------
+    result["scaling_frequencies"] = []
+    for n in (1001, 3001, 9001, 27001):
+        g = _grid(n)
+        a, _ = _time(lambda: Assembly(model).tool_tip_frf("T1", SPEED, g), rep)
+        e, _ = _time(lambda: Assembly(model).tool_tip_frf("T1", SPEED, g, method="exact"), rep)
+        fe = None
+        if n <= 9001:
+            fe, _ = _time(lambda: fem_tool_tip_frf(model, "T1", SPEED, g), 1)
+        result["scaling_frequencies"].append({"n": n, "analytical_s": a, "exact_s": e, "fem_s": fe})
+        rows.append(("  scaling with frequencies: analytical", n, a, None))
+        rows.append(("  scaling with frequencies: exact", n, e, None))
+        if fe is not None:
+            rows.append(("  scaling with frequencies: fem", n, fe, None))
+
+    # --- scaling with the number of segments (the spindle cut finer; same physics) -------------
+    result["scaling_segments"] = []
+    g = _grid(9001)
+    for parts in (1, 2, 4, 8):
+        m = _split(model, parts)
+        n_seg = len(m.spindle_segments) + len(m.holder_segments) + len(m.tool("T1").segments)
+        a, _ = _time(lambda: Assembly(m).tool_tip_frf("T1", SPEED, g), rep)
+        e, _ = _time(lambda: Assembly(m).tool_tip_frf("T1", SPEED, g, method="exact"), rep)
+        result["scaling_segments"].append({"segments": n_seg, "analytical_s": a, "exact_s": e})
+        rows.append((f"  scaling with segments ({n_seg}): analytical", g.size, a, None))
+        rows.append((f"  scaling with segments ({n_seg}): exact", g.size, e, None))
+
+    targets = {
+        "full_analytical_le_0.1s": result["full_analytical_s"] <= 0.1,
+        "fem_over_analytical_ge_50": result["fem_over_analytical"] >= 50,
+        "tool_swap_le_10ms": result["tool_swap_s"] <= 0.010,
+    }
+    result["targets_met"] = targets
+    result["paper"] = {"full_s": 102.0, "tool_swap_s": 21.0, "ansys_s": 1500.0}
+    result["environment"] = {"python": platform.python_version(), "numpy": np.__version__,
+                             "machine": platform.machine(), "cpus": os.cpu_count(),
+                             "package_version": __version__,
+                             "time_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}
+
+    print(f"physics benchmark: default model, tool T1, {SPEED:g} rpm (median / best of repeats, s)")
+    print(f"{'case':<52} {'n_freq':>7} {'median_s':>10} {'best_s':>10}")
+    for name, n, a, b in rows:
+        print(f"{name:<52} {n:>7} {a:>10.4f} {'' if b is None else f'{b:.4f}':>10}")
+    print(f"fem / analytical = {result['fem_over_analytical']:.1f}x, fem / exact = {result['fem_over_exact']:.1f}x "
+          f"(same grid, same run); paper: 102 s full, 21 s tool swap, ANSYS 1500 s")
+    for k, ok in targets.items():
+        print(f"target {k}: {'met' if ok else 'NOT met'}")
+    os.makedirs(os.path.dirname(args.out), exist_ok=True)
+    with open(args.out, "w", encoding="utf-8") as fh:
+        json.dump(result, fh, indent=2)
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
