@@ -50,6 +50,11 @@ class MeasuredFrf:
 
 
 def _checked(path, f, H, missing=()) -> MeasuredFrf:
+    f = np.asarray(f, dtype=float)
+    lead = 0
+    while lead < f.size and f[lead] <= 0:  # a leading 0 Hz row (often NaN/inf); chatter is never at 0 Hz
+        lead += 1
+    f, H = f[lead:], np.asarray(H)[lead:]
     try:
         f, H = validate_frf(f, H)
     except ValueError as exc:
