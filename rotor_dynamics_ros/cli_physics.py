@@ -12,7 +12,7 @@ import time
 import numpy as np
 
 METHODS = ("analytical", "exact", "fem")
-_CSV_HEADER = "frequency_hz,Hxx_re,Hxx_im,Hxy_re,Hxy_im,Hyx_re,Hyx_im,Hyy_re,Hyy_im"
+_CSV_HEADER = "frequency_hz,Hxx_re,Hxx_im,Hxy_re,Hxy_im,Hyx_re,Hyx_im,Hyy_re,Hyy_im"  # frf_io.CSV_COLUMNS
 
 
 def register(subparsers) -> None:
@@ -128,11 +128,11 @@ def cmd_frf(args) -> int:
 
 
 def write_csv(path, frequency_hz, H) -> None:
-    """CSV with one row per frequency: Hz, then Re/Im of Hxx, Hxy, Hyx, Hyy in m/N."""
-    cols = [frequency_hz]
-    for i, j in ((0, 0), (0, 1), (1, 0), (1, 1)):
-        cols += [H[:, i, j].real, H[:, i, j].imag]
-    np.savetxt(path, np.column_stack(cols), delimiter=",", header=_CSV_HEADER, comments="", fmt="%.10g")
+    """CSV with one row per frequency: Hz, then Re/Im of Hxx, Hxy, Hyx, Hyy in m/N (frf_io's format,
+    so `lobes --frf FILE.csv` and read_frf read it back)."""
+    from .frf_io import write_frf_csv
+
+    write_frf_csv(path, frequency_hz, H)
 
 
 def plot_frf(path, frequency_hz, H, title) -> None:

@@ -8,6 +8,7 @@ import pytest
 
 from rotor_dynamics_ros.cli import main
 from rotor_dynamics_ros.fem import fem_tool_tip_frf
+from rotor_dynamics_ros.frf_io import read_frf
 from rotor_dynamics_ros.model import DEFAULT_MODEL_PATH, load_model
 
 os.environ.setdefault("MPLBACKEND", "Agg")
@@ -37,6 +38,10 @@ def test_frf_fem_npz_csv_plot(tmp_path, capsys):
     np.testing.assert_allclose(table[:, 0], f)
     np.testing.assert_allclose(table[:, 3] + 1j * table[:, 4], H[:, 0, 1], rtol=1e-8)
     np.testing.assert_allclose(table[:, 7] + 1j * table[:, 8], H[:, 1, 1], rtol=1e-8)
+    for path in (csv, out):  # the independent reader used by `lobes --frf`
+        back = read_frf(path)
+        np.testing.assert_allclose(back.H, H, rtol=1e-12)
+        assert back.missing == ()
     assert _is_png(png)
     text = capsys.readouterr().out
     assert "peaks of |Hxx|" in text and "Hz" in text
