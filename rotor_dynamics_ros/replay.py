@@ -310,17 +310,22 @@ def verify(path, *, model_path=None, rtol: float = 1e-6, progress: bool = True) 
     """Recompute every recorded output of ``path`` with ``Pipeline`` and compare (no DDS)."""
     import dataclasses
 
-    from rclpy.serialization import deserialize_message
-
-    from rotor_dynamics_ros import conversions
-    from rotor_dynamics_ros.model import load_model, parse_model
-    from rotor_dynamics_ros.pipeline import Pipeline, Settings, check_speed
-
     if not rtol >= 0:
         raise ReplayError(f"--rtol: must be >= 0, got {rtol!r}")
     t_start = time.perf_counter()
     report = VerifyReport(rtol)
     with Session(path) as session:
+        inputs = session.topic_ids(INPUT_TYPES)
+        outputs = session.topic_ids(OUTPUT_TYPES)
+        if not outputs:
+            raise ReplayError(f"{path}: no recorded outputs to verify (ToolTipFrf, CuttingRecommendation, "
+                              f"StabilityLobes); it has: {session.describe()}")
+        from rclpy.serialization import deserialize_message
+
+        from rotor_dynamics_ros import conversions
+        from rotor_dynamics_ros.model import load_model, parse_model
+        from rotor_dynamics_ros.pipeline import Pipeline, Settings, check_speed
+
         config = session.session_config()
         if config is None and model_path is None:
             raise ReplayError(f"{path}: no {SESSION_METADATA_NAME!r} metadata record (not recorded by "
@@ -335,11 +340,6 @@ def verify(path, *, model_path=None, rtol: float = 1e-6, progress: bool = True) 
         model = (load_model(model_path) if model_path else
                  parse_model(config.get("model_yaml", ""), source=f"{path}: recorded model_yaml"))
         pipeline = Pipeline(model, settings)
-        inputs = session.topic_ids(INPUT_TYPES)
-        outputs = session.topic_ids(OUTPUT_TYPES)
-        if not outputs:
-            raise ReplayError(f"{path}: no recorded outputs to verify (ToolTipFrf, CuttingRecommendation, "
-                              f"StabilityLobes); it has: {session.describe()}")
         classes = {t: message_class(t) for _, t in {**inputs, **outputs}.values()}
         custom: dict = {}  # tool id -> Tool defined by a recorded ToolChange
         results: dict = {}  # (tool, speed) -> PipelineResult; the three outputs of one computation share it
