@@ -442,7 +442,7 @@ class _Parser:
     def __init__(self):
         self.errors: list = []
 
-    def mapping(self, value, path, allowed, required=()) -> dict | None:
+    def mapping(self, value, path, allowed, required=(), partial=False) -> dict | None:
         if not isinstance(value, Mapping):
             self.errors.append(f"{path or 'model'}: must be a mapping, got {type(value).__name__}")
             return None
@@ -457,7 +457,7 @@ class _Parser:
             if key not in value:
                 self.errors.append(f"{prefix}{key}: required")
                 ok = False
-        return {k: v for k, v in value.items() if k in allowed} if ok else None
+        return {k: v for k, v in value.items() if k in allowed} if ok or partial else None
 
     def sequence(self, value, path) -> list:
         if value is None:
@@ -550,14 +550,17 @@ def parse_model(mapping, source: str = "<string>") -> Model:
         except yaml.YAMLError as exc:
             raise ModelError([f"not valid YAML: {' '.join(str(exc).split())}"], source) from None
     p = _Parser()
-    top = p.mapping(mapping, "", _TOP_KEYS, ("name", "material", "spindle", "tools"))
+    # partial: a missing section is reported, and the rest of the file is still checked
+    top = p.mapping(mapping, "", _TOP_KEYS, ("name", "material", "spindle", "tools"), partial=True)
     if top is None:
         raise ModelError(p.errors, source)
-    name = top["name"]
-    if not isinstance(name, str) or not name:
+    name = top.get("name", "")
+    if "name" in top and (not isinstance(name, str) or not name):
         p.errors.append(f"name: must be a non-empty string, got {name!r}")
-    material = p.material(top["material"], "material")
-    spindle = p.mapping(top["spindle"], "spindle", {"segments", "bearings"}, ("segments",)) or {}
+    material = p.material(top["material"], "material") if "material" in top else None
+    spindle = top.get("spindle")
+    spindle = {} if spindle is None else (
+        p.mapping(spindle, "spindle", {"segments", "bearings"}, ("segments",), partial=True) or {})
     spindle_segments = p.segments(spindle.get("segments"), "spindle.segments")
     bearings = [p.bearing(b, f"spindle.bearings[{i}]")
                 for i, b in enumerate(p.sequence(spindle.get("bearings"), "spindle.bearings"))]
@@ -565,7 +568,7 @@ def parse_model(mapping, source: str = "<string>") -> Model:
     holder = {} if holder is None else (p.mapping(holder, "holder", {"segments", "joint"}) or {})
     holder_segments = p.segments(holder.get("segments"), "holder.segments")
     holder_joint = p.joint(holder.get("joint"), "holder.joint")
-    tools = [p.tool(t, f"tools[{i}]") for i, t in enumerate(p.sequence(top["tools"], "tools"))]
+    tools = [p.tool(t, f"tools[{i}]") for i, t in enumerate(p.sequence(top.get("tools"), "tools"))]
     # Cross-field checks on whatever parsed, so that one bad segment does not hide them.
     if spindle_segments:
         length = sum(s.length for s in spindle_segments)
