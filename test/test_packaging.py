@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -20,6 +21,9 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
+# In the project venv, the venv plays the part of /opt/ros/jazzy (the underlay) and the interface
+# package needs the PyPI-wheel fix; in a sourced Jazzy environment the build is the plain one.
+IN_VENV = sys.prefix != sys.base_prefix
 VENV_BIN = Path(sys.executable).parent
 VENV = VENV_BIN.parent
 PKG = "rotor_dynamics_ros"
@@ -37,9 +41,12 @@ def _clean_env(**extra: str) -> dict[str, str]:
     # A jobserver inherited from `make test` would point the nested make at closed descriptors.
     for name in ("MAKEFLAGS", "MFLAGS", "MAKELEVEL", "PYTHONPATH", "COLCON_PREFIX_PATH"):
         env.pop(name, None)
-    # The venv plays the part of /opt/ros/jazzy: the underlay the workspace is built against.
-    env.update(AMENT_PREFIX_PATH=str(VENV), CMAKE_PREFIX_PATH=str(VENV),
-               PATH=f"{VENV_BIN}{os.pathsep}{env.get('PATH', '')}", **extra)
+    if IN_VENV:
+        env.update(AMENT_PREFIX_PATH=str(VENV), CMAKE_PREFIX_PATH=str(VENV),
+                   PATH=f"{VENV_BIN}{os.pathsep}{env.get('PATH', '')}")
+    elif not env.get("AMENT_PREFIX_PATH"):
+        pytest.skip("not in the project venv and no ROS 2 environment sourced (AMENT_PREFIX_PATH unset)")
+    env.update(extra)
     return env
 
 
@@ -47,13 +54,15 @@ def _clean_env(**extra: str) -> dict[str, str]:
 def workspace(tmp_path_factory, ros_domain_id):
     """colcon build of both packages; returns (workspace dir, environment after sourcing local_setup.sh)."""
     ws = tmp_path_factory.mktemp("colcon_ws")
-    cmd = [str(VENV_BIN / "colcon"), "--log-base", str(ws / "log"), "build",
+    colcon = str(VENV_BIN / "colcon") if IN_VENV else (shutil.which("colcon") or pytest.skip("no colcon"))
+    cmd = [colcon, "--log-base", str(ws / "log"), "build",
            # colcon stops descending at a package directory, so the nested msg package is named.
            "--paths", str(ROOT), str(ROOT / "msg_defs"),
            "--build-base", str(ws / "build"), "--install-base", str(ws / "install"),
            "--event-handlers", "console_direct-",
-           "--cmake-args", f"-DCMAKE_PROJECT_INCLUDE={ROOT / 'cmake' / 'pypi_wheels_fix.cmake'}",
-           f"-DPython3_EXECUTABLE={sys.executable}", "-DBUILD_TESTING=OFF"]
+           "--cmake-args", f"-DPython3_EXECUTABLE={sys.executable}", "-DBUILD_TESTING=OFF"]
+    if IN_VENV:
+        cmd.append(f"-DCMAKE_PROJECT_INCLUDE={ROOT / 'cmake' / 'pypi_wheels_fix.cmake'}")
     env = _clean_env(ROS_DOMAIN_ID=str(ros_domain_id))
     proc = subprocess.run(cmd, cwd=ws, env=env, capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, f"colcon build failed:\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
