@@ -6,7 +6,6 @@ import functools
 import numpy as np
 import pytest
 
-from rotor_dynamics_ros.assembly import Assembly
 from rotor_dynamics_ros.fem import DEFAULT_MAX_ELEMENT_LENGTH, fem_tool_tip_frf
 from rotor_dynamics_ros.model import load_model
 from rotor_dynamics_ros.modes import frf_peaks
@@ -45,6 +44,8 @@ def test_fem_mesh_is_converged():
 @pytest.mark.parametrize("speed", [0.0, 40000.0])
 @pytest.mark.parametrize("tool", ["T1", "T2"])
 def test_tool_tip_frf_matches_fem(tool, speed, method):
+    from rotor_dynamics_ros.assembly import Assembly
+
     f, ref = _fem(tool, speed)
     H = Assembly(MODEL).tool_tip_frf(tool, speed, F, method=method).H
     assert H.shape == (F.size, 2, 2)
