@@ -1,0 +1,231 @@
+"""Recording, recovery and replay-verify speed. Prints a table and writes bench/results/recording.json.
+
+    .venv/bin/python bench/bench_recording.py [--quick] [--no-node]
+
+Cases, all measured in this run:
+- SessionRecorder throughput for small (Float64) and large (ToolTipFrf-sized, 9 x 9001 float64)
+  already-serialized messages, against the bare mcap Writer with the same chunking and zstd (ratio).
+- kill -9 loss: a child records 1000 msg/s with the default 1 s flush and is killed; mcap-recover
+  counts what survived; the loss is reported in milliseconds of recording.
+- `replay --mode verify` throughput in messages/s on a session of 10 000 speed messages (with the
+  node's outputs for each setpoint, made by `Pipeline` exactly as the node makes them).
+- recommendation latency with recording on and off, with the real node over DDS: bench/bench_node.py's
+  sessions (run here with few repeats; --no-node skips it).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import signal
+import statistics
+import subprocess
+import sys
+import tempfile
+import textwrap
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from mcap.writer import CompressionType, Writer  # noqa: E402
+from rclpy.serialization import serialize_message  # noqa: E402
+from std_msgs.msg import Float64  # noqa: E402
+
+from rotor_dynamics_ros.mcap_recover import recover  # noqa: E402
+from rotor_dynamics_ros.recording import CHUNK_SIZE, SessionRecorder  # noqa: E402
+
+CONFIG = {"model_yaml": "name: bench\n", "model_file": "bench.yaml", "parameters": {}}
+
+
+def frf_payload() -> bytes:
+    import numpy as np
+    from rotor_dynamics_msgs.msg import ToolTipFrf
+
+    n = 9001  # 0..4500 Hz at 0.5 Hz, the node's default grid
+    rng = np.random.default_rng(1)
+    msg = ToolTipFrf(tool_id="T1", spindle_speed_rpm=12000.0, method="analytical",
+                     frequency_hz=np.arange(n) * 0.5)
+    for name in ("hxx", "hxy", "hyx", "hyy"):
+        for part in ("real", "imag"):
+            setattr(msg, f"{name}_{part}", rng.normal(0, 1e-7, n))
+    return serialize_message(msg)
+
+
+def time_recorder(directory, type_name, payload: bytes, n: int) -> dict:
+    rec = SessionRecorder(directory, "bench", max_file_mb=0, config=CONFIG)
+    rec.add_channel("/t", type_name, None)
+    rec.start()
+    t = time.perf_counter()
+    for i in range(n):
+        rec.write("/t", payload, i)
+    rec.close()
+    dt = time.perf_counter() - t
+    return {"seconds": dt, "messages_per_s": n / dt, "mb_per_s": n * len(payload) / dt / 1e6,
+            "file_mb": os.path.getsize(rec.path) / 1e6}
+
+
+def time_bare_writer(path, payload: bytes, n: int) -> dict:
+    t = time.perf_counter()
+    with open(path, "wb") as f:
+        w = Writer(f, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
+        w.start(profile="ros2")
+        cid = w.register_channel("/t", "cdr", w.register_schema("x", "ros2msg", b""))
+        for i in range(n):
+            w.add_message(cid, i, payload, i)
+        w.finish()
+    dt = time.perf_counter() - t
+    return {"seconds": dt, "messages_per_s": n / dt, "mb_per_s": n * len(payload) / dt / 1e6}
+
+
+KILL_SCRIPT = textwrap.dedent("""
+    import sys, time
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import Float64
+    from rotor_dynamics_ros.recording import SessionRecorder
+    rec = SessionRecorder(sys.argv[1], "killed", max_file_mb=0, flush_period_s=1.0,
+                          config={"model_yaml": "", "model_file": "", "parameters": {}})
+    rec.add_channel("/spindle_speed", "std_msgs/msg/Float64", None)
+    print(rec.start(), flush=True)
+    t0 = time.monotonic()
+    i = 0
+    while True:
+        rec.write("/spindle_speed", serialize_message(Float64(data=float(i))), time.time_ns())
+        i += 1
+        print(i, flush=True)
+        time.sleep(max(0.0, t0 + i * 1e-3 - time.monotonic()))  # 1000 messages/s
+""")
+
+
+def kill9_loss(directory, run_s: float) -> dict:
+    proc = subprocess.Popen([sys.executable, "-c", KILL_SCRIPT, str(directory)], stdout=subprocess.PIPE, text=True)
+    path = proc.stdout.readline().strip()
+    end = time.monotonic() + run_s
+    written = 0
+    while time.monotonic() < end:
+        written = int(proc.stdout.readline())
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    for line in proc.stdout.read().split():  # lines printed before the kill and still in the pipe
+        written = max(written, int(line))
+    report = recover(path, str(Path(directory) / "fixed.mcap"))
+    lost = written - report.messages
+    return {"recorded_s": run_s, "written": written, "recovered": report.messages, "lost": lost,
+            "lost_ms_of_recording": lost * 1.0}  # 1 message per ms
+
+
+def verify_session(directory, n_speed: int) -> str:
+    """A session as the node records it: n_speed speed messages at 100 Hz around 10 setpoints (noise
+    within the speed tolerance), and the node's three outputs once per setpoint."""
+    import numpy as np
+
+    from rotor_dynamics_ros import conversions
+    from rotor_dynamics_ros.model import DEFAULT_MODEL_PATH, load_model
+    from rotor_dynamics_ros.pipeline import Pipeline, Settings
+
+    model = load_model(DEFAULT_MODEL_PATH)
+    settings = Settings()
+    pipeline = Pipeline(model, settings)
+    tool = model.tool(model.tool_ids[0])
+    config = {"model_yaml": model.source_text, "model_file": str(DEFAULT_MODEL_PATH),
+              "parameters": json.dumps(settings.as_dict())}
+    rec = SessionRecorder(directory, "rotor_dynamics_node", max_file_mb=0, config=config)
+    for topic, type_name in (("/spindle_speed", "std_msgs/msg/Float64"),
+                             ("/tool_tip_frf", "rotor_dynamics_msgs/msg/ToolTipFrf"),
+                             ("/stable_depth", "rotor_dynamics_msgs/msg/CuttingRecommendation"),
+                             ("/stability_lobes", "rotor_dynamics_msgs/msg/StabilityLobes")):
+        rec.add_channel(topic, type_name, None)
+    rec.start()
+    rng = np.random.default_rng(0)
+    setpoints = np.linspace(9000.0, 30000.0, 10)
+    per = n_speed // len(setpoints)
+    t = 1_765_000_000_000_000_000
+    for k, sp in enumerate(setpoints):
+        for i in range(per):
+            v = float(sp + rng.uniform(-0.4, 0.4) * settings.speed_tolerance_rpm)
+            rec.write("/spindle_speed", serialize_message(Float64(data=v)), t)
+            t += 10_000_000
+            if i == 0:
+                r = pipeline.compute(v, tool)
+                rec.write("/stable_depth", serialize_message(conversions.recommendation_to_message(
+                    tool.id, r.recommendation, speed_min_rpm=settings.speed_min_rpm,
+                    speed_max_rpm=settings.speed_max_rpm, feed_angle_deg=settings.feed_angle_deg)), t + 1)
+                rec.write("/tool_tip_frf", serialize_message(conversions.frf_to_message(r.frf)), t + 2)
+                if k == 0:
+                    rec.write("/stability_lobes", serialize_message(
+                        conversions.lobes_to_message(tool.id, r.lobes, r.cutting)), t + 3)
+    rec.close()
+    return rec.path
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--quick", action="store_true", help="fewer messages, shorter kill test")
+    ap.add_argument("--no-node", action="store_true", help="skip the on/off latency with the real node")
+    ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "recording.json"))
+    args = ap.parse_args(argv)
+    n_small, n_large = (20_000, 30) if args.quick else (100_000, 150)
+    rows, result = [], {"machine": {"python": platform.python_version(), "cpus": os.cpu_count()}}
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        small = serialize_message(Float64(data=12345.0))
+        large = frf_payload()
+        for label, type_name, payload, n in (("Float64", "std_msgs/msg/Float64", small, n_small),
+                                             ("ToolTipFrf 9x9001", "rotor_dynamics_msgs/msg/ToolTipFrf", large, n_large)):
+            ours = time_recorder(tmp / label.split()[0], type_name, payload, n)
+            bare = time_bare_writer(tmp / f"bare_{label.split()[0]}.mcap", payload, n)
+            ratio = bare["seconds"] and ours["seconds"] / bare["seconds"]
+            result[f"record_{label.split()[0]}"] = {"messages": n, "bytes_each": len(payload), "recorder": ours,
+                                                    "bare_writer": bare, "time_ratio_recorder_over_bare": ratio}
+            rows.append((f"record {label} ({len(payload)} B)", f"{ours['messages_per_s']:,.0f} msg/s",
+                         f"{ours['mb_per_s']:.0f} MB/s", f"x{ratio:.2f} of bare mcap Writer"))
+        # the kill lands at different phases of the 1 s flush period
+        kills = [kill9_loss(tmp / f"kill{i}", 1.5 + phase) for i, phase in enumerate((0.1, 0.5, 0.95))]
+        result["kill9"] = kills
+        worst = max(kills, key=lambda k: k["lost"])
+        rows.append(("kill -9 at 1000 msg/s, flush 1 s", f"lost {[k['lost'] for k in kills]} msgs",
+                     f"worst {worst['lost_ms_of_recording']:.0f} ms of recording", "after mcap-recover"))
+        try:
+            from rotor_dynamics_ros.replay import verify
+
+            t = time.perf_counter()
+            path = verify_session(tmp / "verify", 10_000)
+            make_s = time.perf_counter() - t
+            report = verify(path, progress=False)
+            result["verify"] = {"messages": report.messages, "outputs": report.outputs, "seconds": report.seconds,
+                                "messages_per_s": report.messages / report.seconds, "ok": report.ok,
+                                "session_build_s": make_s}
+            rows.append(("replay --mode verify, 10 000 speeds", f"{report.messages / report.seconds:,.0f} msg/s",
+                         f"{report.messages} msgs, {report.outputs} outputs", "PASS" if report.ok else "FAIL"))
+        except ImportError as exc:
+            result["verify"] = {"skipped": str(exc)}
+            rows.append(("replay --mode verify", "skipped", str(exc), ""))
+    if not args.no_node:
+        try:
+            sys.path.insert(0, str(ROOT / "bench"))
+            import bench_node
+
+            with tempfile.TemporaryDirectory() as tmp:
+                sessions = {("on" if r else "off"): bench_node.run_session(r, 5, Path(tmp) / f"rec_{r}")
+                            for r in (False, True)}
+            result["node_latency"] = sessions
+            for key in sorted(k for k, v in sessions["off"].items() if isinstance(v, list) and v):
+                off, on = statistics.median(sessions["off"][key]), statistics.median(sessions["on"][key])
+                rows.append((f"node {key} median", f"off {1e3 * off:.1f} ms", f"on {1e3 * on:.1f} ms",
+                             f"on/off x{on / off:.2f}"))
+        except Exception as exc:  # the node or its dependencies are not there yet
+            result["node_latency"] = {"skipped": f"{type(exc).__name__}: {exc}"}
+            rows.append(("node latency on/off", "skipped", f"{type(exc).__name__}: {exc}"[:60], ""))
+    width = [max(len(str(r[i])) for r in rows) for i in range(4)]
+    for r in rows:
+        print("  ".join(str(c).ljust(w) for c, w in zip(r, width)))
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text(json.dumps(result, indent=2, default=str) + "\n")
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
