@@ -77,12 +77,22 @@ def workspace(tmp_path_factory, ros_domain_id):
     return ws, json.loads(dump.stdout.strip().splitlines()[-1])
 
 
-def _run_python(env: dict[str, str], code: str) -> str:
+def _run_python(env: dict[str, str], code: str, cwd: Path | None = None) -> str:
     # cwd away from the source tree: `python -c` puts the cwd first on sys.path.
-    proc = subprocess.run([sys.executable, "-c", code], cwd=env["COLCON_PREFIX_PATH"], env=env,
+    proc = subprocess.run([sys.executable, "-c", code], cwd=cwd or env["COLCON_PREFIX_PATH"], env=env,
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 0, proc.stderr
     return proc.stdout.strip()
+
+
+def _assert_help_exits_zero(exe: str, path: Path, env: dict[str, str], cwd: Path) -> None:
+    """Run `<path> --help` as `ros2 run` would exec it; skip if it needs a module not written yet."""
+    proc = subprocess.run([str(path), "--help"], cwd=cwd, env=env, capture_output=True, text=True, timeout=120)
+    missing = re.search(r"ModuleNotFoundError: No module named '(rotor_dynamics_ros\.\w+)'", proc.stderr)
+    if proc.returncode != 0 and missing and not (ROOT / (missing.group(1).replace(".", "/") + ".py")).exists():
+        pytest.skip(f"{exe} needs {missing.group(1)}, which is not written yet")
+    assert proc.returncode == 0, f"{path} --help exited {proc.returncode}:\n{proc.stderr[-2000:]}"
+    assert "usage:" in proc.stdout.lower()
 
 
 def test_every_console_script_is_installed_where_ros2_run_looks(workspace):
@@ -139,12 +149,19 @@ def test_ros2_run_help_exits_zero(workspace, exe):
     # What `ros2 run rotor_dynamics_ros <exe>` executes:
     path = _run_python(env, f"from ament_index_python.packages import get_package_prefix as g; "
                             f"print(g('{PKG}') + '/lib/{PKG}/{exe}')")
-    proc = subprocess.run([path, "--help"], cwd=env["COLCON_PREFIX_PATH"], env=env, capture_output=True,
-                          text=True, timeout=120)
-    missing = re.search(r"ModuleNotFoundError: No module named '(rotor_dynamics_ros\.\w+)'", proc.stderr)
-    if proc.returncode != 0 and missing:
-        module_file = ROOT / (missing.group(1).replace(".", "/") + ".py")
-        if not module_file.exists():
-            pytest.skip(f"{exe} needs {missing.group(1)}, which is not written yet")
-    assert proc.returncode == 0, f"{path} --help exited {proc.returncode}:\n{proc.stderr[-2000:]}"
-    assert "usage:" in proc.stdout.lower()
+    _assert_help_exits_zero(exe, Path(path), env, cwd=Path(env["COLCON_PREFIX_PATH"]))
+
+
+@pytest.mark.skipif(not IN_VENV, reason="only for the project venv made by `make setup`")
+@pytest.mark.parametrize("exe", sorted(EXECUTABLES))
+def test_ros2_run_lookup_in_the_venv(exe, ros_domain_id):
+    # `make setup` registers the editable install in the venv's own ament index.
+    if not (VENV / "share" / "ament_index" / "resource_index" / "packages" / PKG).exists():
+        pytest.skip("the venv was not set up by `make setup` (no ament index entry)")
+    if not (ROOT / EXECUTABLES[exe]).exists():
+        pytest.skip(f"{EXECUTABLES[exe]} is not written yet")
+    env = _clean_env(ROS_DOMAIN_ID=str(ros_domain_id))
+    prefix = _run_python(env, f"from ament_index_python.packages import get_package_prefix as g; print(g('{PKG}'))",
+                         cwd=VENV)
+    assert Path(prefix) == VENV
+    _assert_help_exits_zero(exe, Path(prefix) / "lib" / PKG / exe, env, cwd=VENV)
