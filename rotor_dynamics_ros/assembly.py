@@ -1,0 +1,281 @@
+"""Spindle–holder–tool assembly: tool-tip receptances with a per-speed cache (the fast tool swap).
+
+The spindle segments are joined rear to front by receptance coupling (eqs. 64–72), each bearing is
+added by structural modification where it sits (eqs. 73–79; a bearing inside a segment splits it
+there), then the holder follows (through ``model.holder_joint`` if set). The resulting 4×4 direct
+receptance at the holder's free end depends on speed and frequency but not on the tool, so it is kept
+in a bounded LRU keyed by (speed, frequency grid, method). A tool then costs its own segment
+receptances and one coupling chain of 4×4 solves per frequency (``coupling.tip_receptance``).
+
+f = 0: every free–free segment receptance is singular there (rigid-body modes), but the supported
+assembly is not. Entries at exactly 0 Hz are computed as a static problem instead: the segments'
+exact static Timoshenko stiffness (with the hysteretic factor 1 + iγ, which acts at 0 Hz too), the
+bearings' and joints' static stiffness, assembled and solved; gyroscopic terms vanish at ω = 0.
+This is the limit of the dynamic result as f -> 0.
+"""
+from __future__ import annotations
+
+import hashlib
+import math
+from collections import OrderedDict
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from .bearings import bearing_dynamic_stiffness, bearing_static_stiffness, structural_modification
+from .coupling import joint_dynamic_stiffness, tip_receptance
+from .timoshenko import segment_receptance, segment_static_stiffness
+
+__all__ = ["Assembly", "ToolTipFrf", "METHODS"]
+
+METHODS = ("analytical", "exact")
+_Z_TOL = 1e-9  # m: a bearing this close to a segment end sits at that end
+
+
+@dataclass(frozen=True)
+class ToolTipFrf:
+    """Tool-tip receptance. frequency_hz (n,) Hz; H (n, 2, 2) m/N, H[:, i, j] = displacement i per
+    force j (x = 0, y = 1); R (n, 4, 4) in station order (ux, θy, uy, θx); speed_rpm rev/min."""
+    frequency_hz: np.ndarray
+    H: np.ndarray
+    R: np.ndarray
+    speed_rpm: float
+    tool_id: str
+    method: str
+
+
+def _frequency(frequency_hz) -> np.ndarray:
+    f = np.array(frequency_hz, dtype=float, copy=True)
+    if f.ndim != 1 or f.size == 0:
+        raise ValueError(f"frequency_hz: must be a non-empty 1-D array, got shape {f.shape}")
+    if not np.all(np.isfinite(f)) or np.any(f < 0):
+        raise ValueError("frequency_hz: must hold finite frequencies >= 0 Hz")
+    f.setflags(write=False)
+    return f
+
+
+def _speed(speed_rpm) -> float:
+    try:
+        s = float(speed_rpm)
+    except (TypeError, ValueError):
+        raise ValueError(f"speed_rpm: must be a finite number, got {speed_rpm!r}") from None
+    if not math.isfinite(s):
+        raise ValueError(f"speed_rpm: must be a finite number, got {speed_rpm!r}")
+    return s
+
+
+def _joint_static(joint) -> np.ndarray:
+    return np.diag([joint.translational_stiffness, joint.rotational_stiffness] * 2).astype(complex)
+
+
+def _static_tip_compliance(elements, springs, joints, base=None) -> np.ndarray:
+    """Static compliance (4, 4) at the last node of a chain.
+
+    elements: list of (node_a, node_b, K (8, 8)); springs: list of (node, K (4, 4)) to ground;
+    joints: list of (node_a, node_b, K (4, 4)) between nodes; base: (4, 4) stiffness to ground at
+    node 0 (a condensed base structure) or None.
+    """
+    n_nodes = 1 + max([b for _, b, _ in elements] + [b for _, b, _ in joints] + [0])
+    K = np.zeros((4 * n_nodes, 4 * n_nodes), dtype=complex)
+    for a, b, ke in elements:
+        idx = np.r_[4 * a:4 * a + 4, 4 * b:4 * b + 4]
+        K[np.ix_(idx, idx)] += ke
+    for node, ks in springs:
+        s = slice(4 * node, 4 * node + 4)
+        K[s, s] += ks
+    for a, b, kj in joints:
+        sa, sb = slice(4 * a, 4 * a + 4), slice(4 * b, 4 * b + 4)
+        K[sa, sa] += kj
+        K[sb, sb] += kj
+        K[sa, sb] -= kj
+        K[sb, sa] -= kj
+    if base is not None:
+        K[:4, :4] += base
+    rhs = np.zeros((4 * n_nodes, 4), dtype=complex)
+    rhs[-4:] = np.eye(4)
+    if np.linalg.cond(K) > 1e14:
+        raise ValueError("frequency_hz: f = 0 asks for the static compliance, but the assembly is not "
+                         "statically supported (its bearings leave a rigid-body motion free)")
+    return np.linalg.solve(K, rhs)[-4:]
+
+
+class Assembly:
+    """Tool-tip FRFs of ``model`` (model.Model) with the spindle+bearings+holder receptance cached.
+
+    cache_size: number of (speed, frequency grid, method) entries kept (least recently used
+    dropped). ``stats``: spindle_builds, cache_hits, cache_misses, tool_couplings.
+    """
+
+    def __init__(self, model, cache_size: int = 32):
+        if int(cache_size) != cache_size or cache_size < 1:
+            raise ValueError(f"cache_size: must be an integer >= 1, got {cache_size!r}")
+        self.model = model
+        self.cache_size = int(cache_size)
+        self._cache: OrderedDict = OrderedDict()
+        self._stats = dict(spindle_builds=0, cache_hits=0, cache_misses=0, tool_couplings=0)
+        self._pieces, self._stations = self._spindle_layout()
+
+    @property
+    def stats(self) -> dict:
+        return dict(self._stats)
+
+    def clear_cache(self) -> None:
+        self._cache.clear()
+
+    # ---- layout -------------------------------------------------------------------------------
+    def _material(self, seg):
+        if getattr(seg, "material", None) is not None:
+            return seg.material
+        return self.model.material
+
+    def _spindle_layout(self):
+        """Spindle pieces (segments split at interior bearings) and the bearings at each station
+        (station i is the rear end of piece i; station len(pieces) the nose)."""
+        pieces, cuts = [], []
+        total = sum(s.length for s in self.model.spindle_segments)
+        for b in self.model.bearings:
+            if not (-_Z_TOL <= b.position <= total + _Z_TOL):
+                raise ValueError(f"bearings[{b.name!r}].position: {b.position!r} m is outside the "
+                                 f"spindle (0 to {total:.6g} m)")
+        z0 = 0.0
+        for seg in self.model.spindle_segments:
+            z1 = z0 + seg.length
+            inner = sorted({b.position for b in self.model.bearings
+                            if z0 + _Z_TOL < b.position < z1 - _Z_TOL})
+            stops = [z0, *inner, z1]
+            for a, c in zip(stops[:-1], stops[1:]):
+                pieces.append(replace(seg, length=c - a) if (a, c) != (z0, z1) else seg)
+                cuts.append(a)
+            z0 = z1
+        cuts.append(z0)
+        stations = [[] for _ in cuts]
+        for b in self.model.bearings:
+            i = int(np.argmin([abs(c - b.position) for c in cuts]))
+            stations[i].append(b)
+        return pieces, stations
+
+    # ---- spindle + holder ---------------------------------------------------------------------
+    def _grid_key(self, f: np.ndarray):
+        return (f.size, hashlib.blake2b(f.tobytes(), digest_size=16).hexdigest())
+
+    def holder_receptance(self, speed_rpm, frequency_hz, method: str = "analytical") -> np.ndarray:
+        """(n, 4, 4) direct receptance of spindle + bearings + holder at the holder's free end
+        (the spindle nose if there is no holder), cached. Read-only array."""
+        f = _frequency(frequency_hz)
+        return self._base(_speed(speed_rpm), f, self._method(method))
+
+    def _method(self, method):
+        if method not in METHODS:
+            raise ValueError(f"method: must be one of {', '.join(METHODS)}, got {method!r}")
+        return method
+
+    def _base(self, speed: float, f: np.ndarray, method: str) -> np.ndarray:
+        key = (speed, self._grid_key(f), method)
+        hit = self._cache.get(key)
+        if hit is not None:
+            self._cache.move_to_end(key)
+            self._stats["cache_hits"] += 1
+            return hit
+        self._stats["cache_misses"] += 1
+        R = np.empty((f.size, 4, 4), dtype=complex)
+        pos = f > 0
+        if np.any(pos):
+            R[pos] = self._build_dynamic(speed, f[pos], method)
+        if not np.all(pos):
+            R[~pos] = self._build_static(speed)
+        self._stats["spindle_builds"] += 1
+        R.setflags(write=False)
+        self._cache[key] = R
+        while len(self._cache) > self.cache_size:
+            self._cache.popitem(last=False)
+        return R
+
+    def _build_dynamic(self, speed, f, method):
+        R = None
+        for i, seg in enumerate(self._pieces):
+            A = segment_receptance(seg, self._material(seg), f, speed, method=method)
+            if i == 0:
+                for b in self._stations[0]:
+                    A = structural_modification(A, range(4), bearing_dynamic_stiffness(b, f, speed))
+                R = A[:, 4:, 4:]
+            else:
+                R = tip_receptance(R, A)
+            for b in self._stations[i + 1]:
+                R = structural_modification(R, range(4), bearing_dynamic_stiffness(b, f, speed))
+        for j, seg in enumerate(self.model.holder_segments):
+            A = segment_receptance(seg, self._material(seg), f, speed, method=method)
+            joint = self.model.holder_joint if j == 0 else None
+            R = tip_receptance(R, A, joint=None if joint is None else joint_dynamic_stiffness(joint, f))
+        return R
+
+    def _static_chain(self, speed):
+        elements, springs, joints = [], [], []
+        node = 0
+        for i, seg in enumerate(self._pieces):
+            for b in self._stations[i]:
+                springs.append((node, bearing_static_stiffness(b, speed)))
+            elements.append((node, node + 1, segment_static_stiffness(seg, self._material(seg))))
+            node += 1
+        for b in self._stations[-1]:
+            springs.append((node, bearing_static_stiffness(b, speed)))
+        for j, seg in enumerate(self.model.holder_segments):
+            if j == 0 and self.model.holder_joint is not None:
+                joints.append((node, node + 1, _joint_static(self.model.holder_joint)))
+                node += 1
+            elements.append((node, node + 1, segment_static_stiffness(seg, self._material(seg))))
+            node += 1
+        return elements, springs, joints
+
+    def _build_static(self, speed):
+        return _static_tip_compliance(*self._static_chain(speed))
+
+    # ---- tools --------------------------------------------------------------------------------
+    def _tool(self, tool):
+        if isinstance(tool, str):
+            return self.model.tool(tool)
+        if not hasattr(tool, "segments") or not hasattr(tool, "id"):
+            raise ValueError(f"tool: must be a tool id or a Tool, got {tool!r}")
+        if len(tool.segments) == 0:
+            raise ValueError(f"tool {tool.id!r}: segments must not be empty")
+        return tool
+
+    def tool_tip_frf(self, tool, speed_rpm, frequency_hz, method: str = "analytical") -> ToolTipFrf:
+        """Tool-tip FRF of ``tool`` (an id in the model or a ``model.Tool``) at speed_rpm (rev/min)
+        on frequency_hz (n,) Hz, by ``method`` ("analytical" or "exact")."""
+        tool = self._tool(tool)
+        speed = _speed(speed_rpm)
+        f = _frequency(frequency_hz)
+        method = self._method(method)
+        base = self._base(speed, f, method)
+        R = np.empty((f.size, 4, 4), dtype=complex)
+        pos = f > 0
+        if np.any(pos):
+            fp = f[pos]
+            Rt = base[pos]
+            for j, seg in enumerate(tool.segments):
+                B = segment_receptance(seg, self._material(seg), fp, speed, method=method)
+                joint = tool.joint if j == 0 else None
+                Rt = tip_receptance(Rt, B, joint=None if joint is None else joint_dynamic_stiffness(joint, fp))
+            R[pos] = Rt
+        if not np.all(pos):
+            R[~pos] = self._static_tool(base[~pos][0], tool)
+        self._stats["tool_couplings"] += 1
+        H = R[:, [0, 2]][:, :, [0, 2]]
+        R.setflags(write=False)
+        H.setflags(write=False)
+        return ToolTipFrf(frequency_hz=f, H=H, R=R, speed_rpm=speed, tool_id=str(tool.id), method=method)
+
+    def _static_tool(self, base_compliance, tool):
+        try:
+            Kb = np.linalg.inv(base_compliance)
+        except np.linalg.LinAlgError:
+            raise ValueError("frequency_hz: f = 0 asks for the static compliance, but the base "
+                             "structure is not statically supported") from None
+        elements, joints, node = [], [], 0
+        for j, seg in enumerate(tool.segments):
+            if j == 0 and tool.joint is not None:
+                joints.append((node, node + 1, _joint_static(tool.joint)))
+                node += 1
+            elements.append((node, node + 1, segment_static_stiffness(seg, self._material(seg))))
+            node += 1
+        return _static_tip_compliance(elements, [], joints, base=Kb)

@@ -1,0 +1,283 @@
+"""Modal solution of the free–free spinning Timoshenko segment (paper eqs. 12–63).
+
+Per whirl family (spin s = +|Ω| or −|Ω|; rotary inertia J = ρI(ω² − 2sω)) the undamped planar
+problem κGA(U'' − Ψ') + ρAω²U = 0, EIΨ'' + κGA(U' − Ψ) + JΨ = 0 has, below the second-spectrum
+cut-off J(ω_c) = κGA, the solutions (eqs. 21–22)
+    U = C1 sin αz + C2 cos αz + C3 e^{−βz} + C4 e^{β(z−L)},
+    Ψ = λ(C1 cos αz − C2 sin αz) − δ C3 e^{−βz} + δ C4 e^{β(z−L)},
+with λ = (α² − K)/α, δ = (β² + K)/β, K = ρAω²/κGA (eqs. 16–17), α², β² from eqs. 18–20/24. The
+paper's cosh/sinh pair is replaced by the two end-anchored exponentials, which span the same space
+and stay bounded for high modes. Free ends (shear and moment zero at z = 0, L) give the 4×4
+characteristic matrix; its determinant (eq. 12) vanishes at the natural frequencies ω_r.
+
+Normalization: the state-space biorthonormality (eqs. 38–43) of the gyroscopic system reduces,
+for the family's real eigenfunction φ_r, to d_r = −φ_rᵀ Z'(ω_r) φ_r = 2[ω_r(m_A + m_I) − s m_I]
+with m_A = ∫ρA U², m_I = ∫ρI Ψ² (eq. 42 is the m terms, eq. 43 the gyroscopic one). A family's mode
+contributes ω_r φφᵀ/(d_r D_r) to R_xx and ±iω φφᵀ/(d_r D_r) to R_xy (eqs. 51–54, 60–63), with
+D_r = ω_r²(1 + iγ_r) − ω². γ_r = 2γ k_r/(ω_r d_r), k_r = φᵀKφ = ω_r²(m_A + m_I) − 2sω_r m_I: the
+first-order exact pole shift of hysteretic damping; it is the paper's γ at Ω = 0 and vanishes for
+the near-rigid nutation mode (no strain energy), which the paper's rigid rotation mode represents.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from functools import lru_cache
+
+import numpy as np
+
+from .timoshenko import Section, _planar_exact
+
+__all__ = ["FamilyModes", "family_modes", "modal_blocks", "inertia_relief_flexibility", "cutoff"]
+
+_N_SCAN = 1500  # scan points per family; roots of one family are >= several hundred Hz apart
+_N_BISECT = 48
+
+
+@dataclass(frozen=True)
+class FamilyModes:
+    """Undamped modes of one whirl family: omega (m,) rad/s, phi (m, 4) end values [U1, Ψ1, U2, Ψ2]
+    (m, rad), d (m,) normalization (kg m² s⁻¹ units of φ²), k (m,) modal stiffness, nutation (m,)
+    True for the near-rigid nutation root."""
+    omega: np.ndarray
+    phi: np.ndarray
+    d: np.ndarray
+    k: np.ndarray
+    nutation: np.ndarray
+
+
+def _alpha_beta(sec: Section, w: np.ndarray, spin: float):
+    J = sec.rho_i * (w * w - 2.0 * spin * w)
+    K = sec.rho_a * w * w / sec.kga
+    a = sec.ei * sec.kga
+    b = sec.ei * sec.rho_a * w * w + sec.kga * J
+    c = sec.rho_a * w * w * (J - sec.kga)
+    disc = np.sqrt(b * b - 4.0 * a * c)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        s_neg = np.where(b >= 0, (-b - disc) / (2 * a), 0.0)
+        s_pos = np.where(b >= 0, c / (a * np.where(s_neg == 0, 1.0, s_neg)), (-b + disc) / (2 * a))
+        s_neg = np.where(b >= 0, s_neg, c / (a * np.where(s_pos == 0, 1.0, s_pos)))
+    alpha, beta = np.sqrt(-s_neg), np.sqrt(s_pos)
+    lam = (alpha * alpha - K) / alpha
+    delta = (beta * beta + K) / beta
+    return alpha, beta, lam, delta
+
+
+def _char_matrix(sec: Section, w: np.ndarray, spin: float) -> np.ndarray:
+    """(m, 4, 4) real free–free boundary matrix; rows L·V/κGA, L²·M/EI at z = 0 and z = L."""
+    L = sec.length
+    al, be, lam, de = _alpha_beta(sec, w, spin)
+    E, sa, ca = np.exp(-be * L), np.sin(al * L), np.cos(al * L)
+    z = np.zeros_like(w)
+    B = np.empty((w.size, 4, 4))
+    B[:, 0] = np.stack([al - lam, z, de - be, (be - de) * E], -1) * L
+    B[:, 1] = np.stack([z, -lam * al, de * be, de * be * E], -1) * L * L
+    B[:, 2] = np.stack([(al - lam) * ca, (lam - al) * sa, (de - be) * E, be - de], -1) * L
+    B[:, 3] = np.stack([-lam * al * sa, -lam * al * ca, de * be * E, de * be], -1) * L * L
+    return B
+
+
+def _det(sec, w, spin):
+    return np.linalg.det(_char_matrix(sec, w, spin))
+
+
+def _refine(sec, spin, lo, hi):
+    """Vectorized bisection of det on brackets [lo, hi] (each with a sign change)."""
+    flo = _det(sec, lo, spin)
+    for _ in range(_N_BISECT):
+        mid = 0.5 * (lo + hi)
+        fm = _det(sec, mid, spin)
+        left = np.sign(fm) == np.sign(flo)
+        lo, flo = np.where(left, mid, lo), np.where(left, fm, flo)
+        hi = np.where(left, hi, mid)
+    return 0.5 * (lo + hi)
+
+
+def _gauss(n):
+    x, wq = np.polynomial.legendre.leggauss(n)
+    return 0.5 * (x + 1.0), 0.5 * wq
+
+
+def _shapes(sec: Section, w: np.ndarray, spin: float):
+    """End values (m, 4) and m_A, m_I of the eigenfunctions at the roots w."""
+    L = sec.length
+    B = _char_matrix(sec, w, spin)
+    C = np.linalg.svd(B)[2][:, -1, :]  # null vector: coefficients of the four basis functions
+    al, be, lam, de = _alpha_beta(sec, w, spin)
+    n = max(48, int(np.max(al) * L / math.pi * 10) + 16)
+    x, wq = _gauss(n)
+    z = x[None, :] * L
+    s, c = np.sin(al[:, None] * z), np.cos(al[:, None] * z)
+    e1, e2 = np.exp(-be[:, None] * z), np.exp(be[:, None] * (z - L))
+    C0, C1, C2, C3 = (C[:, j, None] for j in range(4))
+    U = C0 * s + C1 * c + C2 * e1 + C3 * e2
+    P = lam[:, None] * (C0 * c - C1 * s) - de[:, None] * C2 * e1 + de[:, None] * C3 * e2
+    dU = al[:, None] * (C0 * c - C1 * s) - be[:, None] * C2 * e1 + be[:, None] * C3 * e2
+    dP = (-lam * al)[:, None] * (C0 * s + C1 * c) + (de * be)[:, None] * (C2 * e1 + C3 * e2)
+    mA = sec.rho_a * L * (U * U) @ wq
+    mI = sec.rho_i * L * (P * P) @ wq
+    # strain energy directly: for the nutation root ω²m − 2sωm_I cancels to a few digits
+    k = L * (sec.ei * dP * dP + sec.kga * (dU - P) ** 2) @ wq
+    E = np.exp(-be * L)
+    C0, C1, C2, C3 = C.T
+    U0, UL = C1 + C2 + C3 * E, C0 * np.sin(al * L) + C1 * np.cos(al * L) + C2 * E + C3
+    P0 = lam * C0 - de * C2 + de * C3 * E
+    PL = lam * (C0 * np.cos(al * L) - C1 * np.sin(al * L)) - de * C2 * E + de * C3
+    return np.stack([U0, P0, UL, PL], -1), mA, mI, k
+
+
+def _rigid_rotation(sec: Section):
+    L = sec.length
+    mA, mI = sec.rho_a * L ** 3 / 12.0, sec.rho_i * L
+    return np.array([-L / 2, 1.0, L / 2, 1.0]), mA, mI
+
+
+def cutoff(sec: Section, spin: float) -> float:
+    """Second-spectrum cut-off ω_c (rad/s) of a family: J(ω_c) = κGA."""
+    return spin + math.sqrt(spin * spin + sec.kga / sec.rho_i)
+
+
+def _first_elastic_estimate(sec: Section) -> float:
+    wb = 22.373 * math.sqrt(sec.ei / sec.rho_a) / sec.length ** 2  # Euler–Bernoulli, λL = 4.73004
+    ws = math.pi / sec.length * math.sqrt(sec.kga / sec.rho_a)  # shear beam
+    return 1.0 / (1.0 / wb + 1.0 / ws)
+
+
+@lru_cache(maxsize=1024)
+def family_modes(sec: Section, spin: float, n_modes, w_hi) -> FamilyModes:
+    """Roots of one family: the nutation root (spin > 0) plus the first ``n_modes`` elastic roots
+    (all below ``w_hi`` rad/s if n_modes is None), never above 0.999 of the cut-off."""
+    top = 0.999 * cutoff(sec, spin)
+    if w_hi is not None:
+        top = min(top, float(w_hi))
+    w_est = _first_elastic_estimate(sec)
+    lo = 0.02 * w_est
+    omegas, phis, mAs, mIs, nut, ks = [], [], [], [], [], []
+    if spin > 0:
+        rho, mA0, mI0 = _rigid_rotation(sec)
+        wn0 = 2.0 * spin * mI0 / (mA0 + mI0)
+        root = None
+        if wn0 > 1e-3 * w_est:
+            a, b = np.array([0.5 * wn0]), np.array([min(1.5 * wn0, 0.9 * top)])
+            if b[0] > a[0] and np.sign(_det(sec, a, spin)) != np.sign(_det(sec, b, spin)):
+                root = _refine(sec, spin, a, b)
+            lo = max(lo, 1.5 * wn0)
+        if root is not None:
+            ph, mA, mI, kk = _shapes(sec, root, spin)
+            omegas.append(root), phis.append(ph), mAs.append(mA), mIs.append(mI), ks.append(kk)
+        else:  # elastic correction O((ω_n/ω_1)²) is below rounding: the rigid nutation mode
+            omegas.append(np.array([wn0])), phis.append(rho[None]), mAs.append([mA0]), mIs.append([mI0])
+            ks.append([0.0])
+        nut.append([True])
+    if top > lo:
+        # geometric + uniform grid: fine near the first mode, even spacing for the shear branch
+        grid = np.unique(np.concatenate([np.geomspace(lo, top, _N_SCAN // 3), np.linspace(lo, top, _N_SCAN)]))
+        f = _det(sec, grid, spin)
+        idx = np.nonzero(np.sign(f[:-1]) * np.sign(f[1:]) < 0)[0]
+        if n_modes is not None:
+            idx = idx[:int(n_modes)]
+        if idx.size:
+            roots = _refine(sec, spin, grid[idx], grid[idx + 1])
+            ph, mA, mI, kk = _shapes(sec, roots, spin)
+            omegas.append(roots), phis.append(ph), mAs.append(mA), mIs.append(mI), ks.append(kk)
+            nut.append(np.zeros(roots.size, bool))
+    if not omegas:
+        e = np.zeros(0)
+        return FamilyModes(e, np.zeros((0, 4)), e, e, np.zeros(0, bool))
+    w = np.concatenate(omegas)
+    phi = np.concatenate(phis)
+    mA, mI = np.concatenate([np.asarray(x, float) for x in mAs]), np.concatenate([np.asarray(x, float) for x in mIs])
+    d = 2.0 * (w * (mA + mI) - spin * mI)
+    k = np.concatenate([np.asarray(x, float) for x in ks])
+    out = FamilyModes(w, phi, d, k, np.concatenate([np.asarray(x, bool) for x in nut]))
+    for a in (out.omega, out.phi, out.d, out.k, out.nutation):
+        a.setflags(write=False)
+    return out
+
+
+@lru_cache(maxsize=1024)
+def inertia_relief_flexibility(sec: Section):
+    """Regular part at ω → 0 of the Ω = 0 free–free planar receptance, undamped: (G0, G2), each
+    (4, 4), with R − (rigid-body poles) = G0 + ω² G2 + O(ω⁴). G0 is the static inertia-relief
+    flexibility (rigid-body motion removed, displacements mass-orthogonal to the rigid modes), m/N;
+    G2 = Σ_r φφᵀ/(k_r ω_r²) over all elastic modes, m s²/N. Taken from the closed-form receptance at
+    three low frequencies (a quadratic fit in ω², truncation error O((ω/ω_1)⁶) ~ 1e-10)."""
+    und = replace(sec, loss_factor=0.0)
+    w = 0.02 * min(_first_elastic_estimate(sec), cutoff(sec, 0.0)) * np.array([1.0, 2.0, 3.0])
+    H = _planar_exact(und, w, 0.0, 0.0).real
+    t = np.array([1.0, 0.0, 1.0, 0.0])
+    rho, mA, mI = _rigid_rotation(sec)
+    m = sec.rho_a * sec.length
+    Rreg = H + (np.outer(t, t) / m + np.outer(rho, rho) / (mA + mI))[None] / (w * w)[:, None, None]
+    x = w * w
+    V = np.stack([np.ones(3), x, x * x], -1)
+    coef = np.linalg.solve(V, Rreg.reshape(3, 16)).reshape(3, 4, 4)
+    G0, G2 = (0.5 * (c + c.T) for c in coef[:2])
+    G0.setflags(write=False), G2.setflags(write=False)
+    return G0, G2
+
+
+def _residual(sec: Section, n0: FamilyModes, w: np.ndarray, gamma: float) -> np.ndarray:
+    """Omitted elastic modes, expanded to second order in ω/ω_r (modal stiffness k_r(1 + iγ)):
+    Σ_{r>N} φφᵀ [1/(k_r(1+iγ)) + ω²/(k_r ω_r² (1+iγ)²)], (n, 4, 4)."""
+    G0, G2 = (g.copy() for g in inertia_relief_flexibility(sec))
+    el = ~n0.nutation
+    if np.any(el):
+        G0 -= np.einsum("m,mi,mj->ij", 1.0 / n0.k[el], n0.phi[el], n0.phi[el])
+        G2 -= np.einsum("m,mi,mj->ij", 1.0 / (n0.k[el] * n0.omega[el] ** 2), n0.phi[el], n0.phi[el])
+    c = 1.0 + 1j * gamma
+    return G0[None] / c + (w * w)[:, None, None] * G2[None] / (c * c)
+
+
+def _modal_terms(fam: FamilyModes, w, gamma, skip_nutation):
+    """Per-family sums: (Σ ω_r φφᵀ/(d_r D_r), Σ iω φφᵀ/(d_r D_r)), each (n, 4, 4)."""
+    sel = ~fam.nutation if skip_nutation else np.ones(fam.omega.size, bool)
+    wr, d, k, phi = fam.omega[sel], fam.d[sel], fam.k[sel], fam.phi[sel]
+    if wr.size == 0:
+        z = np.zeros((w.size, 4, 4), complex)
+        return z, z
+    g = 2.0 * gamma * k / (wr * d)
+    D = wr * wr * (1.0 + 1j * g) - (w * w)[:, None]  # (n, m)
+    outer = np.einsum("mi,mj->mij", phi, phi)
+    xx = np.einsum("nm,mij->nij", wr / (d * D), outer)
+    xy = np.einsum("nm,mij->nij", 1j * w[:, None] / (d * D), outer)
+    return xx, xy
+
+
+def modal_blocks(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi: float, residual: bool):
+    """Planar (R_xx, R_xy), each (n, 4, 4), of the modal sum at spin Omega (rad/s), w > 0 rad/s."""
+    gam = sec.loss_factor
+    Oa = abs(float(Omega))
+    sgn = -1.0 if Omega < 0 else 1.0
+    n0 = family_modes(sec, 0.0, n_modes, None if n_modes is not None else w_hi)
+    N = int(np.count_nonzero(~n0.nutation))
+    L, m = sec.length, sec.rho_a * sec.length
+    t = np.array([1.0, 0.0, 1.0, 0.0])
+    rho, mA0, mI0 = _rigid_rotation(sec)
+    It = mA0 + mI0
+    w2 = (w * w)[:, None, None]
+    Rxx = -np.outer(t, t)[None] / (m * w2) + 0j
+    Rxy = np.zeros((w.size, 4, 4), complex)
+    if Oa == 0.0:
+        Rxx = Rxx - np.outer(rho, rho)[None] / (It * w2)
+        xx, _ = _modal_terms(n0, w, gam, False)
+        Rxx = Rxx + 2.0 * xx
+    else:
+        fp = family_modes(sec, Oa, N, None)
+        fm = family_modes(sec, -Oa, N, None)
+        rigid_nut = bool(np.any(fp.nutation)) and np.array_equal(fp.phi[fp.nutation][0], rho)
+        xp, yp = _modal_terms(fp, w, gam, rigid_nut)
+        xm, ym = _modal_terms(fm, w, gam, False)
+        Rxx = Rxx + xp + xm
+        Gam = 2.0 * sec.rho_i * Oa * L
+        rr = np.outer(rho, rho)[None]
+        if rigid_nut:  # nutation at ω_n + the 1/ω rigid pole, combined without cancellation
+            wn = float(fp.omega[fp.nutation][0])
+            Rxx = Rxx + rr / (It * (wn * wn - w2))
+            zero_and_nut = 1j * rr * wn * wn / (Gam * w[:, None, None] * (wn * wn - w2))
+        else:
+            zero_and_nut = 1j * rr / (Gam * w[:, None, None])
+        Rxy = sgn * (yp - ym + zero_and_nut)
+    if residual:
+        Rxx = Rxx + _residual(sec, n0, w, gam)
+    return Rxx, Rxy
