@@ -99,24 +99,27 @@ def lobes_to_message(tool_id: str, boundary, cutting, stamp=None, frame_id: str 
 
 
 def recommendation_to_message(
-    tool_id: str, rec, *, speed_min_rpm: float, speed_max_rpm: float, feed_angle_deg: float,
-    stamp=None, frame_id: str = "",
+    tool_id: str, rec, *, speed_min_rpm: float | None = None, speed_max_rpm: float | None = None,
+    feed_angle_deg: float | None = None, stamp=None, frame_id: str = "",
 ) -> CuttingRecommendation:
-    """A core `Recommendation` -> CuttingRecommendation message (depths in m, speeds in rev/min)."""
+    """A core `Recommendation` -> CuttingRecommendation message (depths in m, speeds in rev/min).
+
+    The speed range and feed angle default to the recommendation's own.
+    """
     msg = CuttingRecommendation()
     _stamp(msg, stamp, frame_id)
     msg.tool_id = str(tool_id)
-    msg.spindle_speed_rpm = float(rec.speed_rpm)
+    msg.spindle_speed_rpm = float(rec.spindle_speed_rpm)
     msg.critical_depth_m = float(rec.critical_depth_m)
     msg.recommended_depth_m = float(rec.recommended_depth_m)
     msg.safety_factor = float(rec.safety_factor)
     msg.chatter_frequency_hz = float(rec.chatter_frequency_hz)
     msg.best_speed_rpm = float(rec.best_speed_rpm)
-    msg.best_speed_depth_m = float(rec.best_speed_depth_m)
+    msg.best_speed_depth_m = float(rec.best_speed_critical_depth_m)  # the field is the critical depth there
     msg.lobe_index = int(rec.lobe_index)
-    msg.feed_angle_deg = float(feed_angle_deg)
-    msg.speed_min_rpm = float(speed_min_rpm)
-    msg.speed_max_rpm = float(speed_max_rpm)
+    msg.feed_angle_deg = float(rec.feed_angle_deg if feed_angle_deg is None else feed_angle_deg)
+    msg.speed_min_rpm = float(rec.speed_min_rpm if speed_min_rpm is None else speed_min_rpm)
+    msg.speed_max_rpm = float(rec.speed_max_rpm if speed_max_rpm is None else speed_max_rpm)
     msg.depth_capped_by_flute_length = bool(rec.depth_capped_by_flute_length)
     return msg
 

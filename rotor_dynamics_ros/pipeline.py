@@ -4,15 +4,17 @@ The node and `replay --mode verify` both call `Pipeline.compute`, so a recorded 
 recomputed from its `tool_id` and `spindle_speed_rpm` (docs/design.md).
 
 What is cached, and why (the node's budgets: tool change at a seen speed -> recommendation <= 50 ms,
-new speed -> recommendation <= 0.5 s):
+new speed -> recommendation <= 0.5 s; measured in bench/bench_node.py):
 - per speed: the spindle+bearings+holder receptance at the holder's free end, inside `Assembly`
-  (its LRU). A tool change at a seen speed then costs one tool coupling per frequency grid.
+  (its LRU). A tool change at a seen speed then recouples only the tool.
 - per (tool, cutting conditions): the speed-dependent stability boundary over
-  [speed_min_rpm, speed_max_rpm]. It does not depend on the current speed, so a new speed only needs
-  the FRF at that speed. Its FRFs are taken on a coarse speed grid (`lobe_speed_step_rpm`) and a
-  coarser frequency grid (`lobe_frequency_step_hz`) than the published FRF: the chatter frequencies sit
-  on resonance peaks whose half-power width (2 zeta f, zeta ~ gamma/2 = 0.03) is tens of Hz, so a 2 Hz
-  grid resolves them; test_pipeline.py checks the boundary against the fine grid.
+  [speed_min_rpm, speed_max_rpm] (FRFs at the `frf_speeds_rpm` nodes, interpolated in speed between
+  them; recommend.speed_dependent_boundary). It does not depend on the current speed, so a new speed
+  costs one FRF and the ZOA lobes of that FRF. The node fills this cache for every library tool
+  at start-up, so a library tool change costs the same.
+- The lobes use the published frequency grid (0.5 Hz by default, the paper's): the default model's
+  bearing modes near 260 and 325 Hz have half-power widths of 2.5-5 Hz (c = 10 N s/m), and a 2 Hz grid
+  moves the boundary by ~50 % at half the speeds (docs/node.md).
 """
 from __future__ import annotations
 
@@ -26,11 +28,20 @@ import numpy as np
 
 from rotor_dynamics_ros import stability
 from rotor_dynamics_ros.assembly import Assembly
+from rotor_dynamics_ros.recommend import (
+    DEFAULT_FRF_SPEED_STEP_RPM,
+    Recommendation,
+    frf_speed_nodes,
+    recommend,
+    speed_dependent_boundary,
+)
 
 METHODS = ("analytical", "exact", "fem")
 MILLING = ("down", "up")
 MAX_SPEED_RPM = 200_000.0
 MAX_FREQUENCY_POINTS = 200_001
+# Below this speed the recommendation uses the absolute stability limit (see Pipeline.recommendation).
+MIN_LOBE_SPEED_RPM = 2000.0
 
 # field -> (low, high, low_inclusive, high_inclusive) for the float/int settings.
 _RANGES = {
@@ -45,8 +56,7 @@ _RANGES = {
     "speed_min_rpm": (0.0, MAX_SPEED_RPM, False, True),
     "speed_max_rpm": (0.0, MAX_SPEED_RPM, False, True),
     "feed_angle_deg": (-360.0, 360.0, True, True),
-    "lobe_frequency_step_hz": (0.01, 100.0, True, True),
-    "lobe_speed_step_rpm": (10.0, 50_000.0, True, True),
+    "frf_speed_step_rpm": (10.0, 50_000.0, True, True),
     "boundary_points": (10, 100_000, True, True),
 }
 
@@ -76,8 +86,7 @@ class Settings:
     speed_max_rpm: float = 40000.0
     feed_angle_deg: float = 0.0
     method: str = "analytical"
-    lobe_frequency_step_hz: float = 2.0
-    lobe_speed_step_rpm: float = 2500.0
+    frf_speed_step_rpm: float = DEFAULT_FRF_SPEED_STEP_RPM
     boundary_points: int = 701
 
     def __post_init__(self):
@@ -112,8 +121,6 @@ class Settings:
                 f"frequency_step_hz: {self.frequency_step_hz:g} Hz up to {self.frequency_max_hz:g} Hz gives more "
                 f"than {MAX_FREQUENCY_POINTS} frequencies"
             )
-        if self.lobe_frequency_step_hz >= self.frequency_max_hz:
-            raise ValueError("lobe_frequency_step_hz: must be < frequency_max_hz")
 
     def validated(self, **changes) -> "Settings":
         """A copy with `changes` applied; ValueError naming the field if a value or the set is invalid."""
@@ -134,19 +141,12 @@ class Settings:
         return _grid(self.frequency_step_hz, self.frequency_max_hz)
 
     @property
-    def lobe_frequency_hz(self) -> np.ndarray:
-        """The frequency grid (m,) in Hz on which the stability lobes are evaluated."""
-        return _grid(self.lobe_frequency_step_hz, self.frequency_max_hz)
-
-    @property
-    def lobe_speed_grid_rpm(self) -> np.ndarray:
+    def frf_speeds_rpm(self) -> np.ndarray:
         """Speeds (k,) in rev/min at which FRFs are computed for the speed-dependent boundary.
 
-        It spans [speed_min_rpm, speed_max_rpm] with steps <= lobe_speed_step_rpm, both ends included.
+        It spans [speed_min_rpm, speed_max_rpm] with steps <= frf_speed_step_rpm, both ends included.
         """
-        span = self.speed_max_rpm - self.speed_min_rpm
-        k = max(2, int(math.ceil(span / self.lobe_speed_step_rpm - 1e-9)) + 1)
-        return np.linspace(self.speed_min_rpm, self.speed_max_rpm, k)
+        return frf_speed_nodes(self.speed_min_rpm, self.speed_max_rpm, self.frf_speed_step_rpm)
 
     @property
     def boundary_speed_rpm(self) -> np.ndarray:
@@ -196,19 +196,20 @@ def check_speed(speed_rpm) -> float:
 
 
 class Pipeline:
-    """Keeps one `Assembly` (and its per-speed spindle cache) and a per-tool boundary cache.
+    """Keeps one `Assembly` (its per-speed spindle cache) and a per-(tool, cutting) boundary cache.
 
     `compute(speed_rpm, tool)` is deterministic for a given (model, settings, speed, tool): the caches
     only change how long it takes, never the numbers.
     """
 
     def __init__(self, model, settings: Settings | None = None, *, assembly: Assembly | None = None,
-                 boundary_cache_size: int = 16):
+                 boundary_cache_size: int = 32):
         self.model = model
         self.settings = settings if settings is not None else Settings()
-        self.assembly = assembly if assembly is not None else Assembly(model, cache_size=64)
+        # Room for every FRF-speed node plus recent current speeds.
+        size = max(64, 2 * self.settings.frf_speeds_rpm.size + 16)
+        self.assembly = assembly if assembly is not None else Assembly(model, cache_size=size)
         self._frequency_hz = self.settings.frequency_hz
-        self._lobe_frequency_hz = self.settings.lobe_frequency_hz
         self._boundaries: OrderedDict = OrderedDict()
         self._boundary_cache_size = int(boundary_cache_size)
         self.boundary_computations = 0
@@ -216,32 +217,41 @@ class Pipeline:
     # -- inputs
     def resolve_tool(self, tool):
         """A tool id (looked up in the model; ModelError names unknown ids) or a `Tool` -> `Tool`."""
-        if isinstance(tool, str):
-            return self.model.tool(tool)
-        return tool
+        return self.model.tool(tool)
 
-    def cutting_conditions(self, tool) -> "stability.CuttingConditions":
-        """The CuttingConditions for `tool` under these settings (ValueError for impossible geometry)."""
+    def cutting_conditions(self, tool) -> stability.CuttingConditions:
+        """CuttingConditions for `tool` under these settings; ValueError naming `radial_depth` when the
+        cut cannot exist (radial depth larger than the cutter diameter)."""
+        tool = self.resolve_tool(tool)
         s = self.settings
-        teeth = int(s.teeth) if s.teeth else int(tool.flutes)
         if s.radial_depth > tool.diameter:
-            raise ValueError(
-                f"radial_depth: {s.radial_depth:g} m is larger than the diameter of tool {tool.id!r} "
-                f"({tool.diameter:g} m)"
-            )
+            raise ValueError(f"radial_depth: {s.radial_depth:g} m is larger than the diameter "
+                             f"{tool.diameter:g} m of tool {tool.id!r}")
         return stability.CuttingConditions(
-            teeth=teeth, diameter=float(tool.diameter), radial_depth=float(s.radial_depth),
-            milling=s.milling, kt=float(s.kt), kr=float(s.kr), feed_angle_deg=float(s.feed_angle_deg),
-        )
+            teeth=int(s.teeth) if s.teeth else int(tool.flutes), diameter=float(tool.diameter),
+            radial_depth=float(s.radial_depth), milling=s.milling, kt=float(s.kt), kr=float(s.kr),
+            feed_angle_deg=float(s.feed_angle_deg))
 
     # -- stages
-    def frf(self, tool, speed_rpm: float, frequency_hz=None):
-        """Tool-tip FRF (core ToolTipFrf) at `speed_rpm` on the published grid (or `frequency_hz`)."""
-        f = self._frequency_hz if frequency_hz is None else frequency_hz
-        return self.assembly.tool_tip_frf(tool, float(speed_rpm), f, method=self.settings.method)
+    def frf(self, tool, speed_rpm: float):
+        """Tool-tip FRF (core ToolTipFrf) at `speed_rpm` on the published grid (settings.frequency_hz)."""
+        return self.assembly.tool_tip_frf(self.resolve_tool(tool), float(speed_rpm), self._frequency_hz,
+                                          method=self.settings.method)
 
-    def boundary(self, tool, cutting=None):
-        """Speed-dependent stability boundary for `tool` over [speed_min_rpm, speed_max_rpm] (cached)."""
+    def is_cached(self, tool) -> bool:
+        """True if the boundary for `tool` under these settings is cached (a tool change is then cheap)."""
+        tool = self.resolve_tool(tool)
+        try:
+            return (tool, self.cutting_conditions(tool)) in self._boundaries
+        except ValueError:
+            return False
+
+    def boundary(self, tool, cutting=None) -> stability.Boundary:
+        """Speed-dependent stability boundary for `tool` on settings.boundary_speed_rpm (cached).
+
+        FRFs at the settings.frf_speeds_rpm nodes, on the published frequency grid; between
+        nodes the node boundaries are interpolated in speed (recommend.speed_dependent_boundary).
+        """
         tool = self.resolve_tool(tool)
         cutting = self.cutting_conditions(tool) if cutting is None else cutting
         key = (tool, cutting)
@@ -250,19 +260,43 @@ class Pipeline:
             self._boundaries.move_to_end(key)
             return hit
         s = self.settings
-
-        def frf_at_speed(speed_rpm):
-            frf = self.frf(tool, speed_rpm, self._lobe_frequency_hz)
-            return frf.frequency_hz, frf.H
-
-        result = stability.speed_dependent_boundary(
-            frf_at_speed, s.lobe_speed_grid_rpm, cutting, speed_rpm=s.boundary_speed_rpm,
-        )
+        result = speed_dependent_boundary(lambda n: self.frf(tool, n), s.frf_speeds_rpm, cutting,
+                                          speed_rpm=s.boundary_speed_rpm, idle=False)
+        boundary = result.boundary  # the node lobes are large (K x 2 x n per node); keep only this
         self.boundary_computations += 1
-        self._boundaries[key] = result
+        self._boundaries[key] = boundary
         while len(self._boundaries) > self._boundary_cache_size:
             self._boundaries.popitem(last=False)
-        return result
+        return boundary
+
+    def recommendation(self, frf, boundary, cutting, tool) -> Recommendation:
+        """The recommendation at frf.speed_rpm from the ZOA lobes of that very FRF (docs/node.md).
+
+        Below MIN_LOBE_SPEED_RPM (including a stopped spindle) the lobes crowd together (their number
+        grows as 1/speed) and the boundary tends to the absolute stability limit, the minimum over
+        frequency of a_lim, which no lobe goes below; that value is used (conservative), with
+        lobe_index -1. The best speed always comes from the speed-dependent `boundary`.
+        """
+        s = self.settings
+        speed = float(frf.speed_rpm)
+        if speed >= MIN_LOBE_SPEED_RPM:
+            lobes = stability.zoa_lobes(frf.frequency_hz, frf.H, cutting, speed_min_rpm=speed)
+            return recommend(lobes, speed, speed_min_rpm=s.speed_min_rpm, speed_max_rpm=s.speed_max_rpm,
+                             safety_factor=s.safety_factor, flute_length=tool.flute_length, boundary=boundary)
+        lobes = stability.zoa_lobes(frf.frequency_hz, frf.H, cutting, n_lobes=1)
+        # A stand-in speed below the range gives the same best-speed search (nearest = lowest) as `speed`.
+        stand_in = min(MIN_LOBE_SPEED_RPM, 0.5 * s.speed_min_rpm)
+        rec = recommend(lobes, stand_in, speed_min_rpm=s.speed_min_rpm, speed_max_rpm=s.speed_max_rpm,
+                        safety_factor=s.safety_factor, flute_length=tool.flute_length, boundary=boundary)
+        d = np.where(np.isfinite(lobes.depth_limit_m) & (lobes.depth_limit_m > 0), lobes.depth_limit_m, np.inf)
+        branch, i = np.unravel_index(int(np.argmin(d)), d.shape)
+        critical = float(d[branch, i])
+        usable = critical * s.safety_factor
+        capped = tool.flute_length is not None and usable > tool.flute_length
+        return dataclasses.replace(
+            rec, spindle_speed_rpm=speed, critical_depth_m=critical,
+            recommended_depth_m=min(usable, tool.flute_length) if capped else usable,
+            chatter_frequency_hz=float(lobes.frequency_hz[i]), lobe_index=-1, depth_capped_by_flute_length=capped)
 
     def compute(self, speed_rpm, tool) -> PipelineResult:
         """FRF at `speed_rpm`, the boundary for `tool`, and the recommendation at `speed_rpm`.
@@ -275,20 +309,12 @@ class Pipeline:
         tool = self.resolve_tool(tool)
         cutting = self.cutting_conditions(tool)
         cached = (tool, cutting) in self._boundaries
-        frf = self.frf(tool, speed)
+        boundary = self.boundary(tool, cutting)
         t1 = time.perf_counter()
-        lobes = self.boundary(tool, cutting)
+        frf = self.frf(tool, speed)
         t2 = time.perf_counter()
-        s = self.settings
-        rec = stability.recommend(
-            lobes, speed, safety_factor=s.safety_factor, flute_length=tool.flute_length,
-            speed_min_rpm=s.speed_min_rpm, speed_max_rpm=s.speed_max_rpm,
-        )
+        rec = self.recommendation(frf, boundary, cutting, tool)
         t3 = time.perf_counter()
-        timings = {"frf_s": t1 - t0, "lobes_s": t2 - t1, "recommend_s": t3 - t2, "total_s": t3 - t0,
-                   "lobes_cached": float(cached)}
-        return PipelineResult(frf=frf, lobes=lobes, recommendation=rec, cutting=cutting, timings=timings)
-
-    def warm(self, tool) -> None:
-        """Fill the caches for `tool` (spindle at every lobe-grid speed, the boundary) ahead of use."""
-        self.boundary(tool)
+        timings = {"boundary_s": t1 - t0, "frf_s": t2 - t1, "recommend_s": t3 - t2, "total_s": t3 - t0,
+                   "boundary_cached": float(cached)}
+        return PipelineResult(frf=frf, lobes=boundary, recommendation=rec, cutting=cutting, timings=timings)

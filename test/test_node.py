@@ -24,11 +24,11 @@ from rotor_dynamics_ros.model import DEFAULT_MODEL_PATH, load_model  # noqa: E40
 from rotor_dynamics_ros.node import RotorDynamicsNode  # noqa: E402
 from rotor_dynamics_ros.pipeline import Pipeline, Settings  # noqa: E402
 
-LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LATCHED = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 # A narrower speed range than the default keeps each test's lobe computation short; the defaults are
 # exercised by the process test and the benchmark.
-FAST = {"speed_min_rpm": 10000.0, "speed_max_rpm": 30000.0, "lobe_speed_step_rpm": 5000.0}
+FAST = {"speed_min_rpm": 10000.0, "speed_max_rpm": 30000.0, "frf_speed_step_rpm": 5000.0}
 
 
 class Probe:
@@ -113,12 +113,12 @@ def test_speed_gives_frf_and_recommendation_equal_to_offline_core(rig):
     assert rec_msg.critical_depth_m == pytest.approx(offline.critical_depth_m, rel=1e-12)
     assert rec_msg.recommended_depth_m == pytest.approx(offline.recommended_depth_m, rel=1e-12)
     assert rec_msg.best_speed_rpm == pytest.approx(offline.best_speed_rpm, rel=1e-12)
-    assert rec_msg.best_speed_depth_m == pytest.approx(offline.best_speed_depth_m, rel=1e-12)
+    assert rec_msg.best_speed_depth_m == pytest.approx(offline.best_speed_critical_depth_m, rel=1e-12)
     assert rec_msg.chatter_frequency_hz == pytest.approx(offline.chatter_frequency_hz, rel=1e-12)
     # The stated contract of the numbers, independent of how they were computed.
     assert 0 < rec_msg.recommended_depth_m <= 0.8 * rec_msg.critical_depth_m * (1 + 1e-12)
-    assert rec_msg.best_speed_depth_m >= rec_msg.critical_depth_m * (1 - 1e-9) or \
-        not (s.speed_min_rpm <= 20000.0 <= s.speed_max_rpm)
+    usable = lambda d: min(0.8 * d, 0.045)  # noqa: E731  T1's flute length caps the depth
+    assert usable(rec_msg.best_speed_depth_m) >= (1 - 0.02) * rec_msg.recommended_depth_m  # 2 % tie tolerance
     assert s.speed_min_rpm <= rec_msg.best_speed_rpm <= s.speed_max_rpm
     assert rec_msg.safety_factor == 0.8 and rec_msg.speed_min_rpm == s.speed_min_rpm
 
@@ -131,7 +131,13 @@ def test_speed_gives_frf_and_recommendation_equal_to_offline_core(rig):
     sp = np.asarray(lobes.spindle_speed_rpm)
     assert sp[0] == s.speed_min_rpm and sp[-1] == s.speed_max_rpm
     assert len(lobes.depth_limit_m) == len(sp) == len(lobes.lobe_index) == len(lobes.chatter_frequency_hz)
-    assert np.max(lobes.depth_limit_m) == pytest.approx(rec_msg.best_speed_depth_m, rel=1e-9)
+    i = np.flatnonzero(sp == rec_msg.best_speed_rpm)
+    if i.size:  # the best speed is a boundary grid point (else it is the current speed itself)
+        assert lobes.depth_limit_m[i[0]] == pytest.approx(rec_msg.best_speed_depth_m, rel=1e-12)
+    else:
+        assert rec_msg.best_speed_rpm == 20000.0
+    # no grid speed offers a usable depth more than the tie tolerance above the chosen one
+    assert max(usable(d) for d in lobes.depth_limit_m) <= usable(rec_msg.best_speed_depth_m) / (1 - 0.02) + 1e-15
 
 
 def test_tool_change_at_cached_speed_recouples_only_the_tool(rig):
@@ -139,7 +145,7 @@ def test_tool_change_at_cached_speed_recouples_only_the_tool(rig):
     publish_speed(20000.0)
     old_frf, _ = _answer_for(probe, spin_until, 20000.0, "T1")
     # Let the worker also finish warming; then count.
-    spin_until(lambda: node.inbox.pending() == 0 and node.state == "ok", 5.0)
+    assert spin_until(node.idle, 30.0)
     before = dict(node.pipeline.assembly.stats)
     n_old = sum(m.tool_id == "T1" for m in probe.frf)
 
@@ -180,12 +186,13 @@ def test_burst_of_speeds_is_coalesced(rig):
     node, probe, spin_until, publish_speed, _ = rig
     publish_speed(10000.0)
     _answer_for(probe, spin_until, 10000.0)
+    assert spin_until(node.idle, 30.0)
     c0, d0 = node.computations, len(probe.depth)
     speeds = np.linspace(10100.0, 30000.0, 1000)
     for v in speeds:
         probe.speed.publish(Float64(data=float(v)))
     _answer_for(probe, spin_until, float(speeds[-1]))
-    spin_until(lambda: node.inbox.pending() == 0 and node.state == "ok", 5.0)
+    assert spin_until(node.idle, 30.0)
     recomputations = node.computations - c0
     assert 1 <= recomputations <= 50, recomputations
     assert len(probe.depth) - d0 == recomputations

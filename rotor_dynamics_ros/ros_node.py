@@ -1,0 +1,394 @@
+"""The rclpy node class behind `rotor_dynamics_node` (entry point: node.py; topics, QoS, parameters and
+diagnostics: docs/node.md).
+
+The executor thread only decodes, records and queues inputs; a worker thread runs `Pipeline.compute`
+and publishes. Inputs are coalesced latest-wins in `LatestInbox` (at most one pending value per kind),
+so a burst of speeds leads to a few recomputations and the queue cannot grow.
+"""
+from __future__ import annotations
+
+import dataclasses
+import threading
+import time
+import traceback
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message, serialize_message
+from rotor_dynamics_msgs.msg import CuttingRecommendation, StabilityLobes, ToolChange, ToolTipFrf
+from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
+
+from rotor_dynamics_ros import conversions
+from rotor_dynamics_ros.model import DEFAULT_MODEL_PATH, load_model
+from rotor_dynamics_ros.node_recording import RecordingHost
+from rotor_dynamics_ros.pipeline import _RANGES, METHODS, MILLING, Pipeline, Settings, check_speed
+from rotor_dynamics_ros.recording import default_record_directory
+
+SPEED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.BEST_EFFORT,
+                       durability=DurabilityPolicy.VOLATILE)
+TOOL_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.VOLATILE)
+
+_UNITS = {"frequency_max_hz": "Hz", "frequency_step_hz": "Hz", "speed_tolerance_rpm": "rev/min",
+          "teeth": "teeth, 0 = the tool's flutes", "kt": "Pa", "kr": "Pa", "radial_depth": "m",
+          "safety_factor": "-", "speed_min_rpm": "rev/min", "speed_max_rpm": "rev/min",
+          "feed_angle_deg": "deg", "frf_speed_step_rpm": "rev/min",
+          "boundary_points": "points"}
+RECORD_MAX_FILE_MB = (1.0, 1.0e6)
+
+
+class LatestInbox:
+    """Latest-wins input slots shared by the executor and the worker: one pending value per kind."""
+
+    def __init__(self):
+        self._cv = threading.Condition()
+        self._slots: dict = {}
+        self._closed = False
+        self.overwritten = 0
+        self.busy = False
+
+    def put(self, kind: str, value) -> None:
+        with self._cv:
+            self.overwritten += kind in self._slots
+            self._slots[kind] = value
+            self._cv.notify()
+
+    def take(self, block: bool = True):
+        """Return and clear all slots; wait for one if `block` ({} if not and none). None once closed."""
+        with self._cv:
+            while block and not self._slots and not self._closed:
+                self._cv.wait()
+            if self._closed:
+                return None
+            slots, self._slots = self._slots, {}
+            self.busy = True  # until done(): the worker is acting on what it took
+            return slots
+
+    def done(self) -> None:
+        with self._cv:
+            self.busy = False
+
+    def idle(self) -> bool:
+        with self._cv:
+            return not self._slots and not self.busy
+
+    def pending(self) -> int:
+        with self._cv:
+            return len(self._slots)
+
+    def close(self) -> None:
+        with self._cv:
+            self._closed = True
+            self._cv.notify_all()
+
+
+class RotorDynamicsNode(RecordingHost, Node):
+    """The node. Construct with an rclpy `context`; call `close()` before `destroy_node()`."""
+
+    def __init__(self, node_name: str = "rotor_dynamics_node", **kwargs):
+        super().__init__(node_name, **kwargs)
+        self._declare_parameters()
+        self._lock = threading.Lock()  # guards the state below and output publishing
+        self.computations = 0
+        self.speed_messages = 0
+        self.reused = 0
+        self.errors = 0
+        self.last_error = ""
+        self.last_compute_s = float("nan")
+        self.state = "starting"
+        self.last_result = None
+        self._published_lobes_key = None
+        self._speed = None
+        self._recorder = None
+
+        settings = self._settings_from_parameters()
+        model_file = self.get_parameter("model_file").value or DEFAULT_MODEL_PATH
+        self.model = load_model(model_file)
+        self.model_file = model_file
+        self.pipeline = Pipeline(self.model, settings)
+        self.tool = self.model.tool(self.get_parameter("initial_tool").value or self.model.tool_ids[0])
+
+        self.pub_frf = self.create_publisher(ToolTipFrf, "tool_tip_frf", LATCHED_QOS)
+        self.pub_depth = self.create_publisher(CuttingRecommendation, "stable_depth", LATCHED_QOS)
+        self.pub_lobes = self.create_publisher(StabilityLobes, "stability_lobes", LATCHED_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
+        self.sub_speed = self.create_subscription(Float64, "spindle_speed", self._on_speed, SPEED_QOS, raw=True)
+        self.sub_tool = self.create_subscription(ToolChange, "tool_change", self._on_tool, TOOL_QOS, raw=True)
+        self.create_service(Trigger, "~/start_recording", self._srv_start_recording)
+        self.create_service(Trigger, "~/stop_recording", self._srv_stop_recording)
+        self._channels = [
+            (self.sub_speed.topic_name, "std_msgs/msg/Float64", SPEED_QOS),
+            (self.sub_tool.topic_name, "rotor_dynamics_msgs/msg/ToolChange", TOOL_QOS),
+            (self.pub_frf.topic_name, "rotor_dynamics_msgs/msg/ToolTipFrf", LATCHED_QOS),
+            (self.pub_depth.topic_name, "rotor_dynamics_msgs/msg/CuttingRecommendation", LATCHED_QOS),
+            (self.pub_lobes.topic_name, "rotor_dynamics_msgs/msg/StabilityLobes", LATCHED_QOS),
+            (self.pub_diag.topic_name, "diagnostic_msgs/msg/DiagnosticArray", DIAGNOSTICS_QOS),
+        ]
+        if self.get_parameter("record_enabled").value:
+            self._open_recorder(start=True)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.add_post_set_parameters_callback(self._after_set_parameters)
+        self.inbox = LatestInbox()
+        # The initial tool's lobes first (published at once), then every other library tool when idle.
+        self._to_warm = [t for t in self.model.tools if t != self.tool]
+        self.inbox.put("warm", True)
+        self._worker = threading.Thread(target=self._work, name="rotor_dynamics_pipeline", daemon=True)
+        self._worker.start()
+        self.create_timer(1.0, self.publish_diagnostics)
+
+    # ------------------------------------------------------------------------------ parameters
+    def _declare_parameters(self) -> None:
+        defaults = Settings()
+        self.declare_parameter("model_file", DEFAULT_MODEL_PATH, ParameterDescriptor(
+            description="Model YAML (SI units); default: the shipped paper model"))
+        self.declare_parameter("initial_tool", "", ParameterDescriptor(
+            description="Tool id from the model's library; empty = the first tool. Setting it at run "
+                        "time changes the tool"))
+        for f in dataclasses.fields(Settings):
+            value = getattr(defaults, f.name)
+            d = ParameterDescriptor(description=f"{f.name} [{_UNITS.get(f.name, '')}]")
+            if f.name in _RANGES:
+                low, high = _RANGES[f.name][:2]
+                if isinstance(value, int):
+                    d.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=1)]
+                else:
+                    d.floating_point_range = [FloatingPointRange(from_value=float(low), to_value=float(high))]
+            elif f.name == "milling":
+                d.description = f"milling: one of {MILLING}"
+            elif f.name == "method":
+                d.description = f"FRF method: one of {METHODS}"
+            self.declare_parameter(f.name, value, d)
+        self.declare_parameter("record_enabled", True, ParameterDescriptor(
+            description="Record the session to MCAP"))
+        self.declare_parameter("record_directory", str(default_record_directory()), ParameterDescriptor(
+            description="Directory of the session MCAP files"))
+        self.declare_parameter("record_max_file_mb", 1024.0, ParameterDescriptor(
+            description="Rotate to a new file past this size [MB]",
+            floating_point_range=[FloatingPointRange(from_value=RECORD_MAX_FILE_MB[0],
+                                                     to_value=RECORD_MAX_FILE_MB[1])]))
+
+    def _settings_from_parameters(self, overrides: dict | None = None) -> Settings:
+        values = {f.name: self.get_parameter(f.name).value for f in dataclasses.fields(Settings)}
+        values.update(overrides or {})
+        return Settings(**values)
+
+    def parameters_dict(self) -> dict:
+        return {name: p.value for name, p in sorted(self._parameters.items()) if not name.startswith("qos_")}
+
+    def _on_set_parameters(self, params) -> SetParametersResult:
+        changes = {p.name: p.value for p in params}
+        try:
+            settings = self._settings_from_parameters(
+                {k: v for k, v in changes.items() if k in {f.name for f in dataclasses.fields(Settings)}})
+            model, model_file = self.model, self.model_file
+            if "model_file" in changes:
+                model_file = changes["model_file"] or DEFAULT_MODEL_PATH
+                model = load_model(model_file)
+            tool = None
+            if "initial_tool" in changes and changes["initial_tool"]:
+                tool = model.tool(changes["initial_tool"])
+            elif model is not self.model:
+                tool = model.tool(self.tool.id) if self.tool.id in model.tool_ids else model.tool(model.tool_ids[0])
+            if "record_directory" in changes and not str(changes["record_directory"]).strip():
+                raise ValueError("record_directory: must not be empty")
+            if "record_max_file_mb" in changes:
+                mb = float(changes["record_max_file_mb"])
+                if not RECORD_MAX_FILE_MB[0] <= mb <= RECORD_MAX_FILE_MB[1]:
+                    raise ValueError(f"record_max_file_mb: {mb:g} is outside {list(RECORD_MAX_FILE_MB)}")
+        except ValueError as exc:  # ModelError is a ValueError
+            self._report_error(f"parameter rejected: {exc}")
+            return SetParametersResult(successful=False, reason=str(exc))
+        if model is not self.model or settings != self.pipeline.settings or tool is not None:
+            self.inbox.put("config", (model, model_file, settings, tool))
+        return SetParametersResult(successful=True)
+
+    def _after_set_parameters(self, params) -> None:
+        names = {p.name for p in params}
+        if {"record_directory", "record_max_file_mb", "record_enabled"} & names:
+            self._apply_record_change(names)
+
+    # ------------------------------------------------------------------------------ inputs
+    def _on_speed(self, data: bytes, info=None) -> None:
+        self._record(self.sub_speed.topic_name, data, info)
+        self.speed_messages += 1
+        try:
+            speed = check_speed(deserialize_message(data, Float64).data)
+        except ValueError as exc:
+            self._report_error(str(exc))
+            return
+        self.inbox.put("speed", speed)
+
+    def _on_tool(self, data: bytes, info=None) -> None:
+        self._record(self.sub_tool.topic_name, data, info)
+        try:
+            tool = conversions.tool_from_message(deserialize_message(data, ToolChange), self.model)
+        except ValueError as exc:
+            self._report_error(f"tool change rejected: {exc}")
+            return
+        self.inbox.put("tool", tool)
+
+    # ------------------------------------------------------------------------------ worker
+    def _work(self) -> None:
+        while True:
+            job = self.inbox.take(block=not self._to_warm)
+            if job is None:
+                return
+            try:
+                if job:
+                    self._handle(job)
+                else:  # idle: fill the boundary cache for the next library tool
+                    tool = self._to_warm.pop(0)
+                    try:
+                        self.pipeline.boundary(tool)
+                    except ValueError as exc:  # e.g. this tool cannot take the set radial depth
+                        self.get_logger().warning(f"tool {tool.id} not precomputed: {exc}")
+            except Exception as exc:  # never let the worker die: report and keep the last good state
+                self._report_error(f"{type(exc).__name__}: {exc}")
+                self.get_logger().debug(traceback.format_exc())
+            finally:
+                self.inbox.done()
+
+    def idle(self) -> bool:
+        """True when no input is pending, nothing is being computed and the library is precomputed."""
+        return self.inbox.idle() and not self._to_warm
+
+    def _handle(self, job: dict) -> None:
+        force = False
+        pipeline, tool = self.pipeline, self.tool
+        if "config" in job:
+            model, model_file, settings, new_tool = job["config"]
+            keep = model is self.model and (settings.frequency_step_hz, settings.frequency_max_hz, settings.method) == (
+                pipeline.settings.frequency_step_hz, pipeline.settings.frequency_max_hz, pipeline.settings.method)
+            pipeline = Pipeline(model, settings, assembly=pipeline.assembly if keep else None)
+            tool = new_tool or (model.tool(tool.id) if model is not self.model else tool)
+            force = True
+        if "tool" in job:
+            tool, force = job["tool"], True
+        speed = job.get("speed", self._speed)
+        self.state = "computing"
+        if speed is None:  # nothing to answer yet: compute this tool's lobes and publish them
+            lobes = pipeline.boundary(tool)
+            self._accept(pipeline, tool, job)
+            self._publish_lobes(tool, lobes, pipeline.cutting_conditions(tool), pipeline.settings)
+            self.state = "waiting for spindle_speed"
+            self.publish_diagnostics()
+            return
+        last = self.last_result
+        if (not force and last is not None and last.tool_id == tool.id
+                and abs(speed - last.speed_rpm) <= pipeline.settings.speed_tolerance_rpm):
+            self.reused += 1
+            self.state = "ok"
+            return
+        result = pipeline.compute(speed, tool)
+        self._accept(pipeline, tool, job)
+        self._speed = speed
+        self._publish_result(result, tool, pipeline.settings)
+
+    def _accept(self, pipeline, tool, job) -> None:
+        """Commit a config/tool change only once it computed, so a bad one leaves the last good state."""
+        if "config" in job:
+            self.model, self.model_file = job["config"][0], job["config"][1]
+        if pipeline is not self.pipeline:  # new settings or model: warm the library again
+            self._to_warm = [t for t in pipeline.model.tools if t != tool]
+        self.pipeline, self.tool = pipeline, tool
+
+    # ------------------------------------------------------------------------------ outputs
+    def _publish(self, pub, msg) -> None:
+        data = serialize_message(msg)
+        pub.publish(data)
+        self._record(pub.topic_name, data, None, time.time_ns())
+
+    def _publish_result(self, result, tool, settings) -> None:
+        stamp = self.get_clock().now().to_msg()
+        with self._lock:
+            self.last_result = result  # state first, so whoever sees the output sees the counters too
+            self.computations += 1
+            self.last_compute_s = result.timings.get("total_s", float("nan"))
+            self.state = "ok"
+            # The recommendation goes first: it is what the CNC waits for.
+            self._publish(self.pub_depth, conversions.recommendation_to_message(
+                tool.id, result.recommendation, speed_min_rpm=settings.speed_min_rpm,
+                speed_max_rpm=settings.speed_max_rpm, feed_angle_deg=settings.feed_angle_deg, stamp=stamp))
+            self._publish(self.pub_frf, conversions.frf_to_message(result.frf, stamp=stamp))
+        self._publish_lobes(tool, result.lobes, result.cutting, settings, stamp)
+        self.publish_diagnostics()
+
+    def _publish_lobes(self, tool, lobes, cutting, settings, stamp=None) -> None:
+        key = (tool, cutting, settings)
+        with self._lock:
+            if key == self._published_lobes_key:
+                return  # unchanged; the latched copy is current
+            stamp = stamp or self.get_clock().now().to_msg()
+            self._publish(self.pub_lobes, conversions.lobes_to_message(tool.id, lobes, cutting, stamp=stamp))
+            self._published_lobes_key = key
+
+    def _report_error(self, text: str) -> None:
+        self.get_logger().error(text)
+        with self._lock:
+            self.errors += 1
+            self.last_error = text
+            self.state = "error"
+        self.publish_diagnostics()
+
+    def diagnostic_status(self) -> list:
+        stats = dict(self.pipeline.assembly.stats)
+        level = DiagnosticStatus.ERROR if self.state == "error" else DiagnosticStatus.OK
+        if self.state in ("starting", "computing") and level == DiagnosticStatus.OK:
+            level = DiagnosticStatus.OK
+        last = self.last_result
+        values = {
+            "state": self.state, "tool_id": self.tool.id,
+            "spindle_speed_rpm": "" if self._speed is None else f"{self._speed:.6g}",
+            "last_compute_time_s": f"{self.last_compute_s:.6f}", "computations": str(self.computations),
+            "speed_messages": str(self.speed_messages), "reused_within_tolerance": str(self.reused),
+            "coalesced": str(self.inbox.overwritten if hasattr(self, "inbox") else 0),
+            "cache_hits": str(stats.get("cache_hits", 0)), "cache_misses": str(stats.get("cache_misses", 0)),
+            "spindle_builds": str(stats.get("spindle_builds", 0)),
+            "tool_couplings": str(stats.get("tool_couplings", 0)),
+            "boundary_computations": str(self.pipeline.boundary_computations),
+            "errors": str(self.errors), "last_error": self.last_error,
+            "critical_depth_m": "" if last is None else f"{last.recommendation.critical_depth_m:.6g}",
+        }
+        main = DiagnosticStatus(level=level, name=f"{self.get_name()}: pipeline", hardware_id="",
+                                message=self.state if level == DiagnosticStatus.OK else self.last_error,
+                                values=[KeyValue(key=k, value=v) for k, v in values.items()])
+        rec = self._recorder
+        rec_error = str(getattr(rec, "error", "") or "") if rec is not None else ""
+        rec_values = {"active": str(bool(rec is not None and rec.active)),
+                      "path": str(getattr(rec, "path", "") or "") if rec is not None else "",
+                      "messages_written": str(getattr(rec, "messages_written", 0)) if rec is not None else "0",
+                      "error": rec_error}
+        recording = DiagnosticStatus(
+            level=DiagnosticStatus.ERROR if rec_error else DiagnosticStatus.OK,
+            name=f"{self.get_name()}: recording", hardware_id="",
+            message=rec_error or ("recording" if rec is not None and rec.active else "not recording"),
+            values=[KeyValue(key=k, value=v) for k, v in rec_values.items()])
+        return [main, recording]
+
+    def publish_diagnostics(self) -> None:
+        if not self.context.ok():
+            return
+        msg = DiagnosticArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.status = self.diagnostic_status()
+        try:
+            self._publish(self.pub_diag, msg)
+        except Exception:  # shutting down
+            pass
+
+    # ------------------------------------------------------------------------------ lifecycle
+    def close(self) -> None:
+        """Stop the worker and close the recorder (idempotent). Call before destroy_node()."""
+        if hasattr(self, "inbox"):
+            self.inbox.close()
+            self._worker.join(timeout=30.0)
+        self._close_recorder()
+
+
