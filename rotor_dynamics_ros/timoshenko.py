@@ -35,6 +35,7 @@ _Y = np.array([2, 3, 6, 7])  # y–z plane (end1 uy, θx, end2 uy, θx)
 # Planar y–z variables are (uy, −θx): flip the sign of θx rows and columns.
 _SIGN = np.array([1.0, 1.0, 1.0, -1.0, 1.0, 1.0, 1.0, -1.0])
 _SIGN2 = np.outer(_SIGN, _SIGN)
+_W_HI_FACTOR = 20.0  # analytical: keep the modes below this multiple of the highest frequency
 
 
 @dataclass(frozen=True)
@@ -131,14 +132,10 @@ def planar_to_station(Rxx: np.ndarray, Rxy: np.ndarray) -> np.ndarray:
     return out
 
 
-def _planar_exact(sec: Section, omega: np.ndarray, spin: float, loss_factor: float) -> np.ndarray:
-    """Planar free–free receptance (n, 4, 4) of one whirl family, rows/cols [U1, Ψ1, U2, Ψ2].
-
-    spin: +Ω for forward whirl (rotary inertia ρI(ω² − 2Ωω)), −Ω for backward; rad/s. omega > 0.
-    The stiffnesses carry the hysteretic factor (1 + iγ). Solutions e^{μz} with μ² the roots of
-    EIκGA μ⁴ + (EIρAω² + κGA J) μ² + ρAω²(J − κGA) = 0 (the simply supported closed form with
-    μ = ik); the basis is anchored at the end where each exponential is 1, so it stays bounded.
-    """
+def _planar_end_matrices(sec: Section, omega, spin: float, loss_factor: float, normalize: bool = True):
+    """End displacements D and end loads F (n, 4, 4) of the four exponential solutions; omega (n,)
+    rad/s, real or complex (complex for locating damped poles: det F = 0, with normalize=False so
+    that det F is holomorphic in ω)."""
     c = 1.0 + 1j * loss_factor
     EI, kGA = sec.ei * c, sec.kga * c
     w2 = omega * omega
@@ -160,8 +157,9 @@ def _planar_exact(sec: Section, omega: np.ndarray, spin: float, loss_factor: flo
     atL = np.concatenate([np.ones_like(decay[:, :2]), decay[:, 2:]], axis=-1)
     Ut = kGA * m
     Pt = kGA * m * m + rAw2[:, None]
-    scale = 1.0 / np.maximum(np.abs(Ut), np.abs(Pt))
-    Ut, Pt = Ut * scale, Pt * scale
+    if normalize:
+        scale = 1.0 / np.maximum(np.abs(Ut), np.abs(Pt))
+        Ut, Pt = Ut * scale, Pt * scale
     n = omega.size
     D = np.empty((n, 4, 4), dtype=complex)
     F = np.empty((n, 4, 4), dtype=complex)
@@ -169,6 +167,18 @@ def _planar_exact(sec: Section, omega: np.ndarray, spin: float, loss_factor: flo
     V = kGA * (m * Ut - Pt)  # shear κGA(U' − Ψ) per unit basis value
     Mb = EI * m * Pt  # bending moment EI Ψ'
     F[:, 0], F[:, 1], F[:, 2], F[:, 3] = -V * at0, -Mb * at0, V * atL, Mb * atL
+    return D, F
+
+
+def _planar_exact(sec: Section, omega: np.ndarray, spin: float, loss_factor: float) -> np.ndarray:
+    """Planar free–free receptance (n, 4, 4) of one whirl family, rows/cols [U1, Ψ1, U2, Ψ2].
+
+    spin: +Ω for forward whirl (rotary inertia ρI(ω² − 2Ωω)), −Ω for backward; rad/s. omega > 0.
+    The stiffnesses carry the hysteretic factor (1 + iγ). Solutions e^{μz} with μ² the roots of
+    EIκGA μ⁴ + (EIρAω² + κGA J) μ² + ρAω²(J − κGA) = 0 (the simply supported closed form with
+    μ = ik); the basis is anchored at the end where each exponential is 1, so it stays bounded.
+    """
+    D, F = _planar_end_matrices(sec, omega, spin, loss_factor)
     # H = D F⁻¹  <=>  Fᵀ Hᵀ = Dᵀ
     return np.swapaxes(np.linalg.solve(np.swapaxes(F, 1, 2), np.swapaxes(D, 1, 2)), 1, 2)
 
@@ -212,7 +222,7 @@ def segment_receptance(segment, material, frequency_hz, speed_rpm, method: str =
         if method == "exact":
             xx, xy = _exact_blocks(sec, w, Omega, sec.loss_factor)
         else:
-            w_hi = max(4.0 * float(w.max()), 2.0 * math.pi * 2000.0)
+            w_hi = max(_W_HI_FACTOR * float(w.max()), 2.0 * math.pi * 2000.0)
             from . import timoshenko_modes as _modes
 
             xx, xy = _modes.modal_blocks(sec, w, Omega, n_modes, w_hi, residual)

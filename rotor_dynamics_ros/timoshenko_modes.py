@@ -26,9 +26,10 @@ from functools import lru_cache
 
 import numpy as np
 
-from .timoshenko import Section, _planar_exact
+from .timoshenko import Section, _planar_end_matrices, _planar_exact
 
-__all__ = ["FamilyModes", "family_modes", "modal_blocks", "inertia_relief_flexibility", "cutoff"]
+__all__ = ["FamilyModes", "family_modes", "modal_blocks", "inertia_relief_flexibility", "cutoff",
+           "damped_poles"]
 
 _N_SCAN = 1500  # scan points per family; roots of one family are >= several hundred Hz apart
 _N_BISECT = 48
@@ -229,15 +230,52 @@ def _residual(sec: Section, n0: FamilyModes, w: np.ndarray, gamma: float) -> np.
     return G0[None] / c + (w * w)[:, None, None] * G2[None] / (c * c)
 
 
-def _modal_terms(fam: FamilyModes, w, gamma, skip_nutation):
-    """Per-family sums: (Σ ω_r φφᵀ/(d_r D_r), Σ iω φφᵀ/(d_r D_r)), each (n, 4, 4)."""
+@lru_cache(maxsize=1024)
+def damped_poles(sec: Section, spin: float, n_modes) -> np.ndarray:
+    """Complex poles p_r (rad/s) of one family with hysteretic damping: roots of det F(p) = 0 of
+    the damped closed-form end matrices, by secant from the first-order estimate
+    ω_r(1 + iγ_r)^{1/2}, γ_r = 2γ k_r/(ω_r d_r). p_r² takes the place of ω_r²(1 + iγ) (eqs. 51–54);
+    at Ω = 0 the two coincide exactly, at speed the gyroscopic coupling moves the pole slightly
+    (~1e-6 relative), which matters at the lightly damped nutation peak."""
+    fam = family_modes(sec, spin, n_modes, None)
+    g = 2.0 * sec.loss_factor * fam.k / np.where(fam.d > 0, fam.omega * fam.d, 1.0)
+    p = fam.omega * np.sqrt(1.0 + 1j * g)
+    if sec.loss_factor == 0.0 or p.size == 0:
+        return p
+
+    def f(x):
+        return np.linalg.det(_planar_end_matrices(sec, x, spin, sec.loss_factor, normalize=False)[1])
+
+    x0, x1 = p * (1.0 + 1e-7), p
+    f0, f1 = f(x0), f(x1)
+    for _ in range(12):
+        dx = f1 - f0
+        ok = (dx != 0) & np.isfinite(dx) & (np.abs(x1 - x0) > 1e-15 * np.abs(x1))
+        if not np.any(ok):
+            break
+        x2 = np.where(ok, x1 - f1 * (x1 - x0) / np.where(ok, dx, 1.0), x1)
+        x0, f0, x1 = x1, f1, x2
+        f1 = f(x1)
+    # keep the estimate if the secant wandered off (another root, or no convergence)
+    good = np.isfinite(x1) & (np.abs(x1 - p) < 0.1 * np.abs(p) * max(sec.loss_factor, 1e-3))
+    out = np.where(good, x1, p)
+    out.setflags(write=False)
+    return out
+
+
+def _modal_terms(fam: FamilyModes, w, gamma, skip_nutation, poles=None):
+    """Per-family sums: (Σ ω_r φφᵀ/(d_r D_r), Σ iω φφᵀ/(d_r D_r)), each (n, 4, 4); D_r = p_r² − ω²
+    with the damped poles p_r (default ω_r²(1 + iγ_r))."""
     sel = ~fam.nutation if skip_nutation else np.ones(fam.omega.size, bool)
     wr, d, k, phi = fam.omega[sel], fam.d[sel], fam.k[sel], fam.phi[sel]
     if wr.size == 0:
         z = np.zeros((w.size, 4, 4), complex)
         return z, z
-    g = 2.0 * gamma * k / (wr * d)
-    D = wr * wr * (1.0 + 1j * g) - (w * w)[:, None]  # (n, m)
+    if poles is None:
+        p2 = wr * wr * (1.0 + 1j * gamma * 2.0 * k / (wr * d))
+    else:
+        p2 = np.asarray(poles)[sel] ** 2
+    D = p2 - (w * w)[:, None]  # (n, m)
     outer = np.einsum("mi,mj->mij", phi, phi)
     xx = np.einsum("nm,mij->nij", wr / (d * D), outer)
     xy = np.einsum("nm,mij->nij", 1j * w[:, None] / (d * D), outer)
@@ -266,8 +304,8 @@ def modal_blocks(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi: float
         fp = family_modes(sec, Oa, N, None)
         fm = family_modes(sec, -Oa, N, None)
         rigid_nut = bool(np.any(fp.nutation)) and np.array_equal(fp.phi[fp.nutation][0], rho)
-        xp, yp = _modal_terms(fp, w, gam, rigid_nut)
-        xm, ym = _modal_terms(fm, w, gam, False)
+        xp, yp = _modal_terms(fp, w, gam, rigid_nut, damped_poles(sec, Oa, N))
+        xm, ym = _modal_terms(fm, w, gam, False, damped_poles(sec, -Oa, N))
         Rxx = Rxx + xp + xm
         Gam = 2.0 * sec.rho_i * Oa * L
         rr = np.outer(rho, rho)[None]
