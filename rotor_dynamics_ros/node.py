@@ -52,6 +52,7 @@ def main(argv=None) -> int:
         print(f"rotor_dynamics_node: error: unrecognized arguments: {' '.join(user_args)}", file=sys.stderr)
         return 2
     import rclpy
+    import rclpy.exceptions
     import rclpy.executors
     import rclpy.signals
 
@@ -69,7 +70,7 @@ def main(argv=None) -> int:
         node.get_logger().info(f"ready: model {node.model_file}, tool {node.tool.id}")
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
-    except ValueError as exc:  # bad model file or parameter at start-up
+    except (ValueError, rclpy.exceptions.ParameterException) as exc:  # bad model file or parameter at start-up
         print(f"rotor_dynamics_node: error: {exc}", file=sys.stderr)
         return 2
     finally:

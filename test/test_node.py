@@ -28,7 +28,7 @@ LATCHED = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durabili
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 # A narrower speed range than the default keeps each test's lobe computation short; the defaults are
 # exercised by the process test and the benchmark.
-FAST = {"speed_min_rpm": 10000.0, "speed_max_rpm": 30000.0, "frf_speed_step_rpm": 5000.0}
+FAST = {"speed_min_rpm": 10000.0, "speed_max_rpm": 30000.0, "frf_speed_step_rpm": 5000.0, "frequency_step_hz": 2.0}
 
 
 class Probe:
@@ -159,8 +159,9 @@ def test_tool_change_at_cached_speed_recouples_only_the_tool(rig):
 
     _, H_old = frf_from_message(old_frf)
     _, H_new = frf_from_message(new_frf)
-    # T2 (10/12 mm) is far more flexible than T1 (18/22 mm): its peak compliance is larger.
-    assert np.max(np.abs(H_new[:, 0, 0])) > 2.0 * np.max(np.abs(H_old[:, 0, 0]))
+    # T2 (10/12 mm) bends far more than T1 (18/22 mm): EI is ~10x smaller, so its quasi-static tip
+    # compliance (lowest frequency, below every mode) is several times T1's even with the spindle's share.
+    assert abs(H_new[0, 0, 0]) > 2.0 * abs(H_old[0, 0, 0])
     spin_until(lambda: False, 0.5)  # anything stale would arrive now
     assert sum(m.tool_id == "T1" for m in probe.frf) == n_old, "the old tool's FRF was republished"
     assert probe.frf[-1].tool_id == "T2" and probe.depth[-1].tool_id == "T2"

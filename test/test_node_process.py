@@ -54,7 +54,8 @@ def test_executable_answers_and_exits_cleanly(ros_context, tmp_path, sig):
     assert os.environ["ROS_DOMAIN_ID"]  # the child joins this test process's private domain
     proc = subprocess.Popen(
         [str(node_executable()), "--ros-args", "-r", "spindle_speed:=cnc/spindle_speed",
-         "-p", f"record_directory:={tmp_path}", "-p", "speed_min_rpm:=10000.0", "-p", "speed_max_rpm:=30000.0"],
+         "-p", f"record_directory:={tmp_path}", "-p", "speed_min_rpm:=10000.0", "-p", "speed_max_rpm:=30000.0",
+         "-p", "frequency_step_hz:=2.0", "-p", "frf_speed_step_rpm:=10000.0"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     probe = rclpy.create_node("probe_process", context=ros_context)
     got = []
