@@ -43,36 +43,39 @@ def frf_speed_nodes(speed_min_rpm: float, speed_max_rpm: float, step_rpm: float)
     return np.linspace(speed_min_rpm, speed_max_rpm, count)
 
 
-def _interpolate_nodes(nodes: np.ndarray, node_lobes, speeds: np.ndarray):
-    """Depth, chatter frequency, lobe at `speeds`: the node boundaries on each side, linear in speed
-    (clamped to the end nodes outside their range)."""
-    depth = np.full(speeds.size, np.inf)
-    freq = np.full(speeds.size, np.nan)
-    lobe = np.full(speeds.size, -1, dtype=int)
+def _blend(nodes: np.ndarray, node_boundaries, speeds: np.ndarray, rows: np.ndarray):
+    """Depth, chatter frequency, lobe at `speeds`: linear in speed between the boundaries of the two
+    neighbouring nodes (clamped to the end nodes outside their range). node_boundaries[j] are Boundary
+    objects whose entries `rows` correspond to `speeds`."""
     if nodes.size == 1:
-        b = stability_boundary(node_lobes[0], speeds)
-        return b.depth_limit_m, b.chatter_frequency_hz, b.lobe
+        b = node_boundaries[0]
+        return b.depth_limit_m[rows], b.chatter_frequency_hz[rows], b.lobe[rows]
     j = np.clip(np.searchsorted(nodes, speeds, side="right") - 1, 0, nodes.size - 2)
-    for i in np.unique(j):
-        sel = np.flatnonzero(j == i)
-        s = speeds[sel]
-        left = stability_boundary(node_lobes[i], s)
-        right = stability_boundary(node_lobes[i + 1], s)
-        w = np.clip((s - nodes[i]) / (nodes[i + 1] - nodes[i]), 0.0, 1.0)
-        with np.errstate(invalid="ignore"):
-            d = (1 - w) * left.depth_limit_m + w * right.depth_limit_m
-        depth[sel] = np.where(np.isnan(d), np.inf, d)
-        near_left = w < 0.5
-        freq[sel] = np.where(near_left, left.chatter_frequency_hz, right.chatter_frequency_hz)
-        lobe[sel] = np.where(near_left, left.lobe, right.lobe)
-    return depth, freq, lobe
+    w = np.clip((speeds - nodes[j]) / (nodes[j + 1] - nodes[j]), 0.0, 1.0)
+    dl = np.stack([b.depth_limit_m[rows] for b in node_boundaries])
+    fl = np.stack([b.chatter_frequency_hz[rows] for b in node_boundaries])
+    kl = np.stack([b.lobe[rows] for b in node_boundaries])
+    col = np.arange(speeds.size)
+    with np.errstate(invalid="ignore"):
+        depth = (1 - w) * dl[j, col] + w * dl[j + 1, col]
+    depth = np.where(np.isnan(depth), np.inf, depth)
+    near = np.where(w < 0.5, j, j + 1)
+    return depth, fl[near, col], kl[near, col]
+
+
+_EMPTY = object()
+
+
+def _nan_boundary(s):
+    return Boundary(s, np.full(s.size, np.nan), np.full(s.size, np.nan), np.full(s.size, -1))
 
 
 @dataclass(frozen=True)
 class SpeedDependentBoundary:
     """boundary: FRF at each speed (interpolated between node FRFs), label "rotating";
     idle: the same cut with the FRF at 0 rpm everywhere (label "idle"), or None;
-    frf_speeds_rpm (J,): the node speeds; node_lobes: the J Lobes; timings_s: seconds per stage.
+    frf_speeds_rpm (J,): the node speeds; node_lobes: the J Lobes; timings_s: seconds per stage;
+    error_estimate: the adaptive refinement's accepted interpolation difference (None if not adaptive).
     speed_rpm, depth_limit_m, chatter_frequency_hz, lobe: those of `boundary`.
     """
 
@@ -81,6 +84,7 @@ class SpeedDependentBoundary:
     frf_speeds_rpm: np.ndarray
     node_lobes: tuple = field(repr=False, default=())
     timings_s: dict = field(default_factory=dict)
+    error_estimate: float | None = None
 
     speed_rpm = property(lambda self: self.boundary.speed_rpm)
     depth_limit_m = property(lambda self: self.boundary.depth_limit_m)
@@ -91,17 +95,26 @@ class SpeedDependentBoundary:
     def at(self, speed_rpm) -> Boundary:
         """The rotating boundary evaluated at any speeds (p,), by the same node interpolation."""
         s = check_speed_grid(speed_rpm)
-        depth, freq, lobe = _interpolate_nodes(self.frf_speeds_rpm, self.node_lobes, s)
+        nodes = self.frf_speeds_rpm
+        j = np.clip(np.searchsorted(nodes, s, side="right") - 1, 0, max(nodes.size - 2, 0))
+        used = np.unique(np.concatenate([j, np.minimum(j + 1, nodes.size - 1)]))
+        bounds = [stability_boundary(self.node_lobes[i], s) if i in used else _EMPTY for i in range(nodes.size)]
+        bounds = [b if b is not _EMPTY else _nan_boundary(s) for b in bounds]
+        depth, freq, lobe = _blend(nodes, bounds, s, np.arange(s.size))
         return Boundary(s, depth, freq, lobe, self.boundary.cutting, "rotating")
 
 
 def speed_dependent_boundary(frf_at_speed, speed_grid_rpm, cutting: CuttingConditions, *,
-                             speed_rpm=None, H_workpiece=None, idle: bool = True) -> SpeedDependentBoundary:
+                             speed_rpm=None, H_workpiece=None, idle: bool = True, rtol: float | None = None,
+                             min_step_rpm: float = 150.0, max_frfs: int = 200) -> SpeedDependentBoundary:
     """Stability boundary where each speed uses the FRF at (about) that speed.
 
     frf_at_speed: callable speed_rpm -> ToolTipFrf (or (frequency_hz, H)), H (n, 2, 2) m/N.
     speed_grid_rpm (J,): the FRF speeds (nodes), e.g. frf_speed_nodes(min, max, 2500).
     speed_rpm (p,): output speeds (default 501 points over the nodes' range).
+    rtol: if given, refine adaptively: an interval is halved while the interpolation across it differs
+    from the one through its midpoint FRF by more than rtol (relative, at any output speed inside), down to
+    min_step_rpm and at most max_frfs FRFs. error_estimate is the largest such difference accepted.
     Returns the rotating and (if idle) the idle-FRF boundary, with seconds per stage in timings_s.
     """
     nodes = np.unique(check_speed_grid(speed_grid_rpm, "speed_grid_rpm"))
@@ -109,6 +122,8 @@ def speed_dependent_boundary(frf_at_speed, speed_grid_rpm, cutting: CuttingCondi
         grid = np.linspace(nodes[0], nodes[-1], 501) if nodes.size > 1 else nodes.copy()
     else:
         grid = check_speed_grid(speed_rpm)
+    if rtol is not None and not (rtol > 0 and math.isfinite(rtol)):
+        raise ValueError(f"rtol: must be > 0, got {rtol!r}")
     lo = float(min(grid.min(), nodes[0]))
     timings = {"frf": 0.0, "lobes": 0.0, "boundary": 0.0}
 
@@ -121,9 +136,42 @@ def speed_dependent_boundary(frf_at_speed, speed_grid_rpm, cutting: CuttingCondi
         timings["lobes"] += time.perf_counter() - t1
         return lobes
 
-    node_lobes = tuple(lobes_at(s) for s in nodes)
+    by_speed = {}  # node speed -> (Lobes, Boundary on the output grid)
+
+    def add(speed):
+        lobes = lobes_at(speed)
+        t0 = time.perf_counter()
+        by_speed[float(speed)] = (lobes, stability_boundary(lobes, grid))
+        timings["boundary"] += time.perf_counter() - t0
+
+    for sp in nodes:
+        add(sp)
+    error_estimate = 0.0
+    if rtol is not None and nodes.size > 1:
+        todo = [(float(a), float(b)) for a, b in zip(nodes[:-1], nodes[1:])]
+        while todo:
+            a, b = todo.pop()
+            rows = np.flatnonzero((grid > a) & (grid < b))
+            if rows.size == 0:
+                continue
+            if len(by_speed) >= max_frfs:
+                error_estimate = math.inf
+                break
+            mid = 0.5 * (a + b)
+            add(mid)
+            ends = np.array([a, b])
+            coarse, _, _ = _blend(ends, [by_speed[a][1], by_speed[b][1]], grid[rows], rows)
+            fine, _, _ = _blend(np.array([a, mid, b]), [by_speed[x][1] for x in (a, mid, b)], grid[rows], rows)
+            ok = np.isfinite(fine) & np.isfinite(coarse)
+            err = float(np.max(np.abs(coarse[ok] - fine[ok]) / fine[ok])) if ok.any() else 0.0
+            if err > rtol and 0.5 * (b - a) >= 2 * min_step_rpm:
+                todo += [(a, mid), (mid, b)]
+            else:
+                error_estimate = max(error_estimate, err)
+        nodes = np.array(sorted(by_speed))
+    node_lobes = tuple(by_speed[float(x)][0] for x in nodes)
     t0 = time.perf_counter()
-    depth, freq, lobe = _interpolate_nodes(nodes, node_lobes, grid)
+    depth, freq, lobe = _blend(nodes, [by_speed[float(x)][1] for x in nodes], grid, np.arange(grid.size))
     timings["boundary"] += time.perf_counter() - t0
     rotating = Boundary(grid, depth, freq, lobe, cutting, "rotating")
     idle_boundary = None
@@ -132,7 +180,8 @@ def speed_dependent_boundary(frf_at_speed, speed_grid_rpm, cutting: CuttingCondi
         t0 = time.perf_counter()
         idle_boundary = stability_boundary(idle_lobes, grid, label="idle")
         timings["boundary"] += time.perf_counter() - t0
-    return SpeedDependentBoundary(rotating, idle_boundary, nodes, node_lobes, timings)
+    return SpeedDependentBoundary(rotating, idle_boundary, nodes, node_lobes, timings,
+                                  error_estimate if rtol is not None else None)
 
 
 def interpolation_error(frf_at_speed, result: SpeedDependentBoundary, cutting: CuttingConditions,

@@ -154,18 +154,24 @@ class Lobes:
     speed_rpm: np.ndarray
     cutting: CuttingConditions
     oriented_frf: np.ndarray = field(repr=False)  # Φ0 = [α][Φ], (m, 2, 2), feed frame
+    speed_min_rpm: float = 0.0  # lobes were sized for speeds ≥ this; lower lobe points are dropped
 
     @cached_property
     def segments(self) -> tuple[np.ndarray, ...]:
         """Valid lobe segments between consecutive frequencies, computed once per Lobes:
-        (flat index, n0, n1, a0, a1), flat index over (K, 2, m − 1)."""
-        shape = self.speed_rpm[:, :, :-1].shape
-        n0 = self.speed_rpm[:, :, :-1].ravel()
-        n1 = self.speed_rpm[:, :, 1:].ravel()
-        a0 = np.broadcast_to(self.depth_limit_m[:, :-1], shape).ravel()
-        a1 = np.broadcast_to(self.depth_limit_m[:, 1:], shape).ravel()
-        seg = np.flatnonzero(np.isfinite(a0) & np.isfinite(a1) & np.isfinite(n0) & np.isfinite(n1))
-        return seg, n0[seg], n1[seg], a0[seg], a1[seg]
+        (flat index, n0, n1, a0, a1), flat index over (K, 2, m − 1). Segments wholly below
+        speed_min_rpm are dropped (they cannot reach the grids this Lobes serves)."""
+        n0 = self.speed_rpm[:, :, :-1]
+        n1 = self.speed_rpm[:, :, 1:]
+        d = self.depth_limit_m
+        keep = np.broadcast_to((np.isfinite(d[:, :-1]) & np.isfinite(d[:, 1:]))[None], n0.shape)
+        if self.speed_min_rpm > 0:
+            keep = keep & (np.maximum(n0, n1) >= self.speed_min_rpm)
+        seg = np.flatnonzero(keep)
+        m = d.shape[1] - 1
+        i_freq = seg % m
+        branch = (seg // m) % 2
+        return (seg, n0.ravel()[seg], n1.ravel()[seg], d[branch, i_freq], d[branch, i_freq + 1])
 
     def points(self) -> dict[str, np.ndarray]:
         """The physical lobe points flattened: speed_rpm, depth_limit_m, chatter_frequency_hz, lobe."""
@@ -213,9 +219,11 @@ def lobes_from_oriented_frf(frequency_hz, Phi0, cutting: CuttingConditions, n_lo
     a1 = p[:, 0, 0] + p[:, 1, 1]  # trace
     a0 = p[:, 0, 0] * p[:, 1, 1] - p[:, 0, 1] * p[:, 1, 0]  # det[α]·det[Φ]
     q = np.sqrt(a1 * a1 - 4 * a0)
+    q = np.where((np.conj(a1) * q).real < 0, -q, q)  # |a1 + q| ≥ |a1 − q|: no cancellation below
     with np.errstate(divide="ignore", invalid="ignore"):
-        # Λ = −(a1 ± q)/(2 a0) written as −2/(a1 ∓ q): finite as a0 → 0 (a single-direction FRF).
-        lam = np.stack([-2.0 / (a1 - q), -2.0 / (a1 + q)])
+        # Λ = −(a1 ± q)/(2 a0) in the cancellation-free pair −2/(a1 + q), −(a1 + q)/(2 a0); the second
+        # is infinite (dropped) when det Φ0 = 0, e.g. an FRF along one direction only.
+        lam = np.stack([-2.0 / (a1 + q), -(a1 + q) / (2.0 * a0)])
     lam[~np.isfinite(lam)] = np.nan
     lam = _match_branches(lam)
     lr, li = lam.real, lam.imag
@@ -254,13 +262,17 @@ def zoa_lobes(frequency_hz, H, cutting: CuttingConditions, n_lobes: int | None =
     r = rotation_to_feed_frame(cutting.feed_angle_deg)
     h_feed = r.T @ h @ r
     phi0 = directional_matrix(cutting) @ h_feed
-    if n_lobes is None:
+    auto = n_lobes is None
+    if auto:
         if not (speed_min_rpm > 0 and math.isfinite(speed_min_rpm)):
             raise ValueError(f"speed_min_rpm: must be > 0, got {speed_min_rpm!r}")
         n_lobes = int(math.ceil(60.0 * f[-1] / (cutting.teeth * speed_min_rpm))) + 1
     if int(n_lobes) < 1:
         raise ValueError(f"n_lobes: must be ≥ 1, got {n_lobes!r}")
-    return lobes_from_oriented_frf(f, phi0, cutting, int(n_lobes))
+    lobes = lobes_from_oriented_frf(f, phi0, cutting, int(n_lobes))
+    if auto:
+        object.__setattr__(lobes, "speed_min_rpm", float(speed_min_rpm))
+    return lobes
 
 
 @dataclass(frozen=True)
@@ -296,6 +308,11 @@ def stability_boundary(lobes: Lobes, speed_rpm, label: str = "") -> Boundary:
     any order. Cost ~ the number of (segment, grid speed) crossings, not K·m·p.
     """
     s = check_speed_grid(speed_rpm)
+    if s.min() < lobes.speed_min_rpm * (1 - 1e-9):
+        raise ValueError(
+            f"speed_rpm: {s.min():g} rpm is below the {lobes.speed_min_rpm:g} rpm these lobes were computed "
+            "for; pass speed_min_rpm to zoa_lobes"
+        )
     order = np.argsort(s, kind="stable")
     ss = s[order]
     seg, n0, n1, a0, a1 = lobes.segments
