@@ -76,11 +76,13 @@ def _plots(out: Path, frfs: dict, lobes: dict, recs: list) -> list:
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(9, 5))
-    for tool_id, msg in sorted(lobes.items()):
-        ax.plot(msg.spindle_speed_rpm, 1e3 * np.asarray(msg.depth_limit_m), lw=1.0,
-                label=f"{tool_id}: {msg.teeth} teeth, ae {1e3 * msg.radial_depth_m:g} mm, {msg.milling}")
-    for rec in recs:
-        ax.plot(rec.spindle_speed_rpm, 1e3 * rec.recommended_depth_m, "k.", ms=5)
+    for k, (tool_id, msg) in enumerate(sorted(lobes.items())):
+        color = f"C{k}"
+        ax.plot(msg.spindle_speed_rpm, 1e3 * np.asarray(msg.depth_limit_m), lw=1.0, color=color,
+                label=f"{tool_id}: {msg.teeth} teeth, ae {1e3 * msg.radial_depth_m:g} mm, {msg.milling} milling")
+        mine = [r for r in recs if r.tool_id == tool_id]
+        ax.plot([r.spindle_speed_rpm for r in mine], [1e3 * r.recommended_depth_m for r in mine], ".",
+                color=color, ms=7)
     ax.set_xlabel("spindle speed [rev/min]")
     ax.set_ylabel("stable depth of cut [mm]")
     ax.set_title("Stability lobes with speed-dependent FRFs (dots: recommended depths)")
@@ -108,7 +110,7 @@ def run(out: Path, timeout_s: float = 30.0) -> int:
     domain = claim_domain_id()
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain)
-    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    latched = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
     node = RotorDynamicsNode(context=ctx, parameter_overrides=[Parameter("record_directory", value=str(out))])
     cnc = rclpy.create_node("cnc", context=ctx)
     recs, frfs, lobes = [], {}, {}
@@ -133,7 +135,12 @@ def run(out: Path, timeout_s: float = 30.0) -> int:
     print(f"rotor_dynamics demo: model {node.model_file}, ROS domain {domain}, output {out}")
     status = 0
     try:
-        spin_until(lambda: speed_pub.get_subscription_count() > 0 and tool_pub.get_subscription_count() > 0)
+        t_ready = time.perf_counter()
+        spin_until(lambda: speed_pub.get_subscription_count() > 0 and tool_pub.get_subscription_count() > 0
+                   and node.idle())
+        print(f"node ready in {time.perf_counter() - t_ready:.1f} s: lobes of every library tool "
+              f"({', '.join(node.model.tool_ids)}) precomputed over "
+              f"{node.pipeline.settings.speed_min_rpm:.0f}-{node.pipeline.settings.speed_max_rpm:.0f} rpm")
         steps = [("speed", s) for s in RAMP_RPM] + [("tool", "T2"), ("tool", "T1")]
         speed, tool_id = None, node.tool.id
         print(HEADER)

@@ -213,6 +213,9 @@ class Pipeline:
         self._boundaries: OrderedDict = OrderedDict()
         self._boundary_cache_size = int(boundary_cache_size)
         self.boundary_computations = 0
+        # Whole results per (tool, speed): a tool change back to a tool already used at this speed.
+        self._results: OrderedDict = OrderedDict()
+        self._result_cache_size = 8
 
     # -- inputs
     def resolve_tool(self, tool):
@@ -307,6 +310,10 @@ class Pipeline:
         t0 = time.perf_counter()
         speed = check_speed(speed_rpm)
         tool = self.resolve_tool(tool)
+        hit = self._results.get((tool, speed))
+        if hit is not None:
+            self._results.move_to_end((tool, speed))
+            return dataclasses.replace(hit, timings={"total_s": time.perf_counter() - t0, "result_cached": 1.0})
         cutting = self.cutting_conditions(tool)
         cached = (tool, cutting) in self._boundaries
         boundary = self.boundary(tool, cutting)
@@ -316,5 +323,9 @@ class Pipeline:
         rec = self.recommendation(frf, boundary, cutting, tool)
         t3 = time.perf_counter()
         timings = {"boundary_s": t1 - t0, "frf_s": t2 - t1, "recommend_s": t3 - t2, "total_s": t3 - t0,
-                   "boundary_cached": float(cached)}
-        return PipelineResult(frf=frf, lobes=boundary, recommendation=rec, cutting=cutting, timings=timings)
+                   "boundary_cached": float(cached), "result_cached": 0.0}
+        result = PipelineResult(frf=frf, lobes=boundary, recommendation=rec, cutting=cutting, timings=timings)
+        self._results[(tool, speed)] = result
+        while len(self._results) > self._result_cache_size:
+            self._results.popitem(last=False)
+        return result
