@@ -206,6 +206,8 @@ def publish(path, *, rate: float = 1.0, remap=None, topics=None, context=None, w
             deadline = time.monotonic() + wait_s
             while time.monotonic() < deadline and any(p.get_subscription_count() == 0 for p in pubs.values()):
                 time.sleep(0.02)  # discovery: publishing before a subscriber matched would drop messages
+            if wait_s > 0:
+                time.sleep(min(0.25, wait_s))  # the subscriber side may match our writer a moment later
             total = sum(session.counts.get(cid, 0) for cid in chosen)
             bar = _Progress(total, f"replay {path}", progress)
             sent, t0_log, t0_wall = 0, None, time.monotonic()
@@ -236,9 +238,10 @@ def _as_array(value):
 def compare_fields(recorded, expected, rtol: float, atol: float = 0.0):
     """Field-by-field comparison of two messages of one type (the header is skipped).
 
-    Yields ``(field, max_abs_diff, scale, ok)``; numbers are compared as
+    Yields ``(field, max_abs_diff, scale, ok, detail)``; numbers are compared as
     ``max|a - b| <= atol + rtol * max|b|`` over the field (an array's scale is its largest magnitude,
     because FRF components cross zero), NaN equals NaN, strings and lengths must match exactly.
+    ``detail`` shows the recorded and recomputed values where they differ most.
     """
     import numpy as np
 
@@ -247,19 +250,22 @@ def compare_fields(recorded, expected, rtol: float, atol: float = 0.0):
             continue
         a, b = getattr(recorded, name), getattr(expected, name)
         if type_name == "string" or "/" in type_name:
-            yield name, 0.0 if a == b else float("inf"), 0.0, a == b
+            yield name, 0.0 if a == b else float("inf"), 0.0, a == b, f"recorded {a!r}, recomputed {b!r}"
             continue
         a, b = _as_array(a), _as_array(b)
         if a.shape != b.shape:
-            yield name, float("inf"), 0.0, False
+            yield name, float("inf"), 0.0, False, f"recorded length {a.size}, recomputed {b.size}"
             continue
         same = (a == b) | (np.isnan(a) & np.isnan(b))
         diff = np.where(same, 0.0, np.abs(a - b))
         diff = np.where(np.isnan(diff), np.inf, diff)
-        worst = float(diff.max()) if diff.size else 0.0
+        k = int(np.argmax(diff)) if diff.size else 0
+        worst = float(diff.flat[k]) if diff.size else 0.0
         finite = b[np.isfinite(b)]
         scale = float(np.abs(finite).max()) if finite.size else 0.0
-        yield name, worst, scale, worst <= atol + rtol * scale
+        at = f"[{k}] " if a.ndim else ""
+        detail = f"{at}recorded {a.flat[k]:.6g}, recomputed {b.flat[k]:.6g}" if diff.size else ""
+        yield name, worst, scale, worst <= atol + rtol * scale, detail
 
 
 class VerifyReport:
@@ -292,12 +298,12 @@ class VerifyReport:
                  f"{self.inputs['tool_change']} tool_change with {self.inputs['custom_tools']} custom tools, "
                  f"{self.inputs['rejected']} rejected inputs; {self.outputs} outputs recomputed) in "
                  f"{self.seconds:.2f} s ({self.messages / max(self.seconds, 1e-9):.0f} messages/s)",
-                 f"{'topic':<22} {'field':<22} {'messages':>8} {'max |diff|':>11} {'max rel':>9} "
-                 f"{'rtol':>8}  status  first failure"]
+                 f"{'topic':<18} {'field':<21} {'failed':>11} {'max |diff|':>10} {'max rel':>8} "
+                 f"{'rtol':>6}  status  first failure"]
         for (topic, field), (n, worst, rel, bad, where) in sorted(self.rows.items()):
             if worst == 0 and not bad:
                 continue
-            lines.append(f"{topic:<22} {field:<22} {n:>8} {worst:>11.3e} {rel:>9.2e} {self.rtol:>8.0e}  "
+            lines.append(f"{topic:<18} {field:<21} {f'{bad}/{n}':>11} {worst:>10.3e} {rel:>8.2e} {self.rtol:>6.0e}  "
                          f"{'FAIL' if bad else 'ok':<6}  {where}")
         if len(lines) == 2:
             lines.append("(every compared field is identical)")
@@ -345,6 +351,7 @@ def verify(path, *, model_path=None, rtol: float = 1e-6, progress: bool = True) 
         results: dict = {}  # (tool, speed) -> PipelineResult; the three outputs of one computation share it
         ids = set(inputs) | set(outputs)
         bar = _Progress(sum(session.counts.get(i, 0) for i in ids), f"verify {path}", progress)
+        t0 = None
         for channel, type_name, message in session.messages(ids):
             report.messages += 1
             bar.update(report.messages)
@@ -368,15 +375,18 @@ def verify(path, *, model_path=None, rtol: float = 1e-6, progress: bool = True) 
                     report.inputs["custom_tools"] += 1
                 continue
             report.outputs += 1
-            where = f"t={message.log_time * 1e-9:.3f} s tool {msg.tool_id!r}"
+            t0 = message.log_time if t0 is None else t0
+            speed = getattr(msg, "spindle_speed_rpm", None)
+            where = (f"t=+{(message.log_time - t0) * 1e-9:.3f} s, tool {msg.tool_id!r}"
+                     + (f" at {speed:g} rpm" if isinstance(speed, float) else ""))
             try:
                 tool = custom.get(msg.tool_id) or pipeline.resolve_tool(msg.tool_id)
                 expected = _recompute(pipeline, results, tool, msg, type_name, conversions)
             except ValueError as exc:
                 report.add(channel.topic, "(recompute)", float("inf"), 0.0, False, f"{where}: {exc}")
                 continue
-            for field, worst, scale, ok in compare_fields(msg, expected, rtol):
-                report.add(channel.topic, field, worst, scale, ok, where)
+            for field, worst, scale, ok, detail in compare_fields(msg, expected, rtol):
+                report.add(channel.topic, field, worst, scale, ok, f"{where}: {detail}")
         bar.update(report.messages, final=True)
     report.seconds = time.perf_counter() - t_start
     return report

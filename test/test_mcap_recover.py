@@ -196,3 +196,84 @@ def test_cli_mcap_recover(tmp_path, capsys):
     assert cli_main(["mcap-recover", str(tmp_path / "empty.mcap"), str(tmp_path / "x.mcap")]) == 2
     err = capsys.readouterr().err
     assert "mcap-recover: error:" in err and "empty.mcap" in err and "empty" in err
+
+
+def test_kill9_of_the_real_node_then_recover_and_verify(tmp_path, ros_context):
+    """The node as its own process (as `ros2 run` starts it), killed mid-session; the recovered file
+    holds the flushed inputs and outputs and still passes `replay --mode verify`."""
+    import importlib.util
+
+    if importlib.util.find_spec("rotor_dynamics_ros.assembly") is None:
+        pytest.skip("the node's physics (assembly) is not there yet")
+    import rclpy
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from rotor_dynamics_msgs.msg import CuttingRecommendation
+
+    from rotor_dynamics_ros.replay import verify
+
+    sessions = tmp_path / "sessions"
+    fast = {"speed_min_rpm": 10000.0, "speed_max_rpm": 30000.0, "frf_speed_step_rpm": 5000.0,
+            "frequency_step_hz": 2.0}
+    args = [sys.executable, "-m", "rotor_dynamics_ros.node", "--ros-args", "-p", f"record_directory:={sessions}"]
+    for k, v in fast.items():
+        args += ["-p", f"{k}:={v}"]
+    proc = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    node = rclpy.create_node("cnc", context=ros_context)
+    recs = []
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    node.create_subscription(CuttingRecommendation, "stable_depth", recs.append, latched)
+    speed = node.create_publisher(Float64, "spindle_speed", QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(node)
+
+    def spin_until(cond, timeout=60.0):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end and not cond() and proc.poll() is None:
+            ex.spin_once(timeout_sec=0.02)
+        return cond()
+
+    try:
+        assert spin_until(lambda: speed.get_subscription_count() > 0), "node did not come up"
+        sent = []
+
+        def answered():  # republish each second: the first sample can race the node's own discovery
+            if not sent or time.monotonic() - sent[-1] > 1.0:
+                speed.publish(Float64(data=14000.0))
+                sent.append(time.monotonic())
+            return any(r.spindle_speed_rpm == 14000.0 for r in recs)
+        assert spin_until(answered)
+        path = next(sessions.glob("*.mcap"))
+
+        def flushed():  # the node's recorder thread has written the recommendation to disk
+            n = 0
+            try:
+                with open(path, "rb") as f:
+                    for r in StreamReader(f).records:
+                        n += type(r).__name__ == "Message"
+            except Exception:
+                pass
+            return n >= 3  # speed, recommendation, FRF (+ lobes, diagnostics)
+        assert spin_until(flushed, 20.0)
+        time.sleep(1.5)  # one more flush period, so everything published so far is on disk
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=10)
+    finally:
+        ex.shutdown()
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == -signal.SIGKILL
+    fixed = tmp_path / "fixed.mcap"
+    report = recover(path, fixed)
+    assert report.lost and report.messages >= 3
+    with AnyReader([fixed]) as reader:
+        got = {}
+        for c, _, raw in reader.messages():
+            got.setdefault(c.topic, []).append(reader.deserialize(raw, c.msgtype))
+    assert 1 <= len(got["/spindle_speed"]) <= len(sent) and {m.data for m in got["/spindle_speed"]} == {14000.0}
+    live = next(r for r in recs if r.spindle_speed_rpm == 14000.0)
+    rec, = [m for m in got["/stable_depth"] if m.spindle_speed_rpm == 14000.0]
+    assert rec.critical_depth_m == live.critical_depth_m and rec.tool_id == live.tool_id
+    result = verify(str(fixed), progress=False)
+    assert result.ok, result.table()
