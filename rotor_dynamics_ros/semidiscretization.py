@@ -158,16 +158,20 @@ class SdLimit:
 
 
 def critical_depth(system: ModalSystem, cutting: CuttingConditions, speed_rpm: float,
-                   depth_max: float, m: int = 40, n_scan: int = 24, rtol: float = 1e-4) -> SdLimit:
+                   depth_max: float, m: int = 40, n_scan: int = 24, rtol: float = 1e-4,
+                   depth_min: float | None = None) -> SdLimit:
     """Smallest depth in (0, depth_max] with a Floquet multiplier on the unit circle.
 
-    Scans a geometric depth grid from depth_max·1e-3, then refines the first crossing with brentq.
+    Scans a geometric depth grid from depth_min (default depth_max·1e-3) to depth_max and refines the
+    first stable→unstable change with brentq; if depth_min is already unstable, the crossing is
+    searched in (0, depth_min], so the scan window only sets the cost, not the answer.
     """
 
     def excess(a):
         return abs(floquet_multipliers(system, cutting, speed_rpm, a, m)[0]) - 1.0
 
-    grid = np.geomspace(depth_max * 1e-3, depth_max, n_scan)
+    lo = depth_max * 1e-3 if depth_min is None else depth_min
+    grid = np.geomspace(lo, depth_max, n_scan)
     prev_a, prev_e = 0.0, excess(grid[0] * 1e-3)
     if prev_e >= 0:
         raise ValueError("the uncut structure is already unstable (check damping)")
