@@ -22,9 +22,10 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .bearings import bearing_dynamic_stiffness, bearing_static_stiffness, structural_modification
-from .coupling import joint_dynamic_stiffness, tip_receptance
-from .timoshenko import segment_receptance, segment_static_stiffness
+from . import batched as bt
+from .bearings import bearing_dynamic_stiffness_t, bearing_static_stiffness, modify_t
+from .coupling import joint_compliance_t, tip_t
+from .timoshenko import RPM_TO_RAD_S, section_of, segment_static_stiffness, segment_t
 
 __all__ = ["Assembly", "ToolTipFrf", "METHODS"]
 
@@ -162,7 +163,9 @@ class Assembly:
         """(n, 4, 4) direct receptance of spindle + bearings + holder at the holder's free end
         (the spindle nose if there is no holder), cached. Read-only array."""
         f = _frequency(frequency_hz)
-        return self._base(_speed(speed_rpm), f, self._method(method))
+        R = bt.from_t(self._base(_speed(speed_rpm), f, self._method(method)))
+        R.setflags(write=False)
+        return R
 
     def _method(self, method):
         if method not in METHODS:
@@ -177,12 +180,12 @@ class Assembly:
             self._stats["cache_hits"] += 1
             return hit
         self._stats["cache_misses"] += 1
-        R = np.empty((f.size, 4, 4), dtype=complex)
+        R = np.empty((4, 4, f.size), dtype=complex)  # frequency-last, see batched.py
         pos = f > 0
         if np.any(pos):
-            R[pos] = self._build_dynamic(speed, f[pos], method)
+            R[:, :, pos] = self._build_dynamic(speed, f[pos], method)
         if not np.all(pos):
-            R[~pos] = self._build_static(speed)
+            R[:, :, ~pos] = self._build_static(speed)[:, :, None]
         self._stats["spindle_builds"] += 1
         R.setflags(write=False)
         self._cache[key] = R
@@ -190,22 +193,27 @@ class Assembly:
             self._cache.popitem(last=False)
         return R
 
+    def _segment(self, seg, f, speed, method):
+        sec = section_of(seg, self._material(seg))
+        return segment_t(sec, 2.0 * np.pi * f, speed * RPM_TO_RAD_S, method)
+
     def _build_dynamic(self, speed, f, method):
+        """(4, 4, n) frequency-last receptance at the holder free end, f > 0."""
         R = None
         for i, seg in enumerate(self._pieces):
-            A = segment_receptance(seg, self._material(seg), f, speed, method=method)
+            A = self._segment(seg, f, speed, method)
             if i == 0:
                 for b in self._stations[0]:
-                    A = structural_modification(A, range(4), bearing_dynamic_stiffness(b, f, speed))
-                R = A[:, 4:, 4:]
+                    A = modify_t(A, range(4), bearing_dynamic_stiffness_t(b, f, speed))
+                R = A[4:, 4:]
             else:
-                R = tip_receptance(R, A)
+                R = tip_t(R, A)
             for b in self._stations[i + 1]:
-                R = structural_modification(R, range(4), bearing_dynamic_stiffness(b, f, speed))
+                R = modify_t(R, range(4), bearing_dynamic_stiffness_t(b, f, speed))
         for j, seg in enumerate(self.model.holder_segments):
-            A = segment_receptance(seg, self._material(seg), f, speed, method=method)
+            A = self._segment(seg, f, speed, method)
             joint = self.model.holder_joint if j == 0 else None
-            R = tip_receptance(R, A, joint=None if joint is None else joint_dynamic_stiffness(joint, f))
+            R = tip_t(R, A, None if joint is None else joint_compliance_t(joint, f))
         return R
 
     def _static_chain(self, speed):
@@ -247,23 +255,28 @@ class Assembly:
         f = _frequency(frequency_hz)
         method = self._method(method)
         base = self._base(speed, f, method)
-        R = np.empty((f.size, 4, 4), dtype=complex)
+        R = np.empty((4, 4, f.size), dtype=complex)
         pos = f > 0
-        if np.any(pos):
-            fp = f[pos]
-            Rt = base[pos]
-            for j, seg in enumerate(tool.segments):
-                B = segment_receptance(seg, self._material(seg), fp, speed, method=method)
-                joint = tool.joint if j == 0 else None
-                Rt = tip_receptance(Rt, B, joint=None if joint is None else joint_dynamic_stiffness(joint, fp))
-            R[pos] = Rt
-        if not np.all(pos):
-            R[~pos] = self._static_tool(base[~pos][0], tool)
+        if np.all(pos):
+            R = self._couple_tool(base, tool, f, speed, method)
+        else:
+            if np.any(pos):
+                R[:, :, pos] = self._couple_tool(base[:, :, pos], tool, f[pos], speed, method)
+            R[:, :, ~pos] = self._static_tool(base[:, :, np.argmin(f)], tool)[:, :, None]
+        R = bt.from_t(R)
         self._stats["tool_couplings"] += 1
         H = R[:, [0, 2]][:, :, [0, 2]]
         R.setflags(write=False)
         H.setflags(write=False)
         return ToolTipFrf(frequency_hz=f, H=H, R=R, speed_rpm=speed, tool_id=str(tool.id), method=method)
+
+    def _couple_tool(self, base, tool, f, speed, method):
+        Rt = base
+        for j, seg in enumerate(tool.segments):
+            B = self._segment(seg, f, speed, method)
+            joint = tool.joint if j == 0 else None
+            Rt = tip_t(Rt, B, None if joint is None else joint_compliance_t(joint, f))
+        return Rt
 
     def _static_tool(self, base_compliance, tool):
         try:

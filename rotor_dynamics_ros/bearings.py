@@ -17,7 +17,10 @@ import math
 
 import numpy as np
 
-__all__ = ["bearing_dynamic_stiffness", "bearing_static_stiffness", "structural_modification"]
+from . import batched as bt
+
+__all__ = ["bearing_dynamic_stiffness", "bearing_static_stiffness", "structural_modification",
+           "bearing_dynamic_stiffness_t", "modify_t"]
 
 
 def _speed(speed_rpm) -> float:
@@ -57,6 +60,22 @@ def bearing_dynamic_stiffness(bearing, frequency_hz, speed_rpm) -> np.ndarray:
     return k[None] + 1j * w[:, None, None] * c[None]
 
 
+def bearing_dynamic_stiffness_t(bearing, frequency_hz, speed_rpm) -> np.ndarray:
+    """bearing_dynamic_stiffness in frequency-last layout (4, 4, n)."""
+    w = 2.0 * np.pi * np.asarray(frequency_hz, dtype=float)
+    k, c = _kc(bearing, speed_rpm)
+    return k[:, :, None] + 1j * c[:, :, None] * w[None, None, :]
+
+
+def modify_t(alpha: np.ndarray, idx, D: np.ndarray) -> np.ndarray:
+    """structural_modification in frequency-last layout: alpha (m, m, n), D (k, k, n)."""
+    idx = list(idx)
+    k, n = len(idx), alpha.shape[-1]
+    a_bb = alpha[np.ix_(idx, idx)]
+    X = bt.solve(bt.eye(k, n) + bt.mm(D, a_bb), bt.mm(D, alpha[idx]))
+    return alpha - bt.mm(alpha[:, idx], X)
+
+
 def bearing_static_stiffness(bearing, speed_rpm) -> np.ndarray:
     """(4, 4) real stiffness of ``bearing`` at speed_rpm (its dynamic stiffness at 0 Hz)."""
     return _kc(bearing, speed_rpm)[0]
@@ -81,8 +100,4 @@ def structural_modification(alpha: np.ndarray, dof_index, D: np.ndarray) -> np.n
         D = np.broadcast_to(D, (n, k, k))
     if D.shape != (n, k, k):
         raise ValueError(f"D: must be ({k}, {k}) or ({n}, {k}, {k}), got {D.shape}")
-    a_bb = alpha[:, idx[:, None], idx]
-    a_b_ = alpha[:, idx, :]
-    a__b = alpha[:, :, idx]
-    X = np.linalg.solve(np.eye(k)[None] + D @ a_bb, D @ a_b_)
-    return alpha - a__b @ X
+    return bt.from_t(modify_t(bt.to_t(alpha), idx.tolist(), bt.to_t(D)))

@@ -13,7 +13,10 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["couple_rigid", "couple_flexible", "tip_receptance", "joint_dynamic_stiffness"]
+from . import batched as bt
+
+__all__ = ["couple_rigid", "couple_flexible", "tip_receptance", "joint_dynamic_stiffness",
+           "tip_t", "joint_compliance_t"]
 
 
 def _blocks(M: np.ndarray, name: str):
@@ -57,19 +60,42 @@ def _joint_compliance(n: int, joint_dynamic_stiffness) -> np.ndarray | None:
 
 
 def _couple(A, B, Cj):
-    A11, A12, A21, A22 = _blocks(A, "A")
-    B11, B12, B21, B22 = _blocks(B, "B")
+    _blocks(A, "A"), _blocks(B, "B")
     _check_n(A.shape[0], B, "B")
-    S = A22 + B11 if Cj is None else A22 + B11 + Cj
-    # one solve for both right-hand sides: X [A21 | B12]
-    Y = np.linalg.solve(S, np.concatenate([A21, B12], axis=2))
-    XA21, XB12 = Y[:, :, :4], Y[:, :, 4:]
-    C = np.empty(A.shape[:1] + (8, 8), dtype=complex)
-    C[:, :4, :4] = A11 - A12 @ XA21
-    C[:, :4, 4:] = A12 @ XB12
-    C[:, 4:, :4] = B21 @ XA21
-    C[:, 4:, 4:] = B22 - B21 @ XB12
+    At, Bt = bt.to_t(A), bt.to_t(B)
+    S = At[4:, 4:] + Bt[:4, :4]
+    if Cj is not None:
+        S = S + bt.to_t(Cj)
+    Y = bt.solve(S, np.concatenate([At[4:, :4], Bt[:4, 4:]], axis=1))  # X [A21 | B12]
+    XA21, XB12 = Y[:, :4], Y[:, 4:]
+    C = np.empty((8, 8, A.shape[0]), dtype=complex)
+    C[:4, :4] = At[:4, :4] - bt.mm(At[:4, 4:], XA21)
+    C[:4, 4:] = bt.mm(At[:4, 4:], XB12)
+    C[4:, :4] = bt.mm(Bt[4:, :4], XA21)
+    C[4:, 4:] = Bt[4:, 4:] - bt.mm(Bt[4:, :4], XB12)
+    return bt.from_t(C)
+
+
+def joint_compliance_t(joint, frequency_hz) -> np.ndarray:
+    """(4, 4, n) compliance of a model.Joint (frequency-last layout): diagonal 1/(k + iωc)."""
+    w = 2.0 * np.pi * np.asarray(frequency_hz, dtype=float)
+    kt = joint.translational_stiffness + 1j * w * joint.translational_damping
+    kr = joint.rotational_stiffness + 1j * w * joint.rotational_damping
+    if np.any(kt == 0) or np.any(kr == 0):
+        raise ValueError("joint: translational and rotational stiffness must be nonzero")
+    C = np.zeros((4, 4, w.size), dtype=complex)
+    C[0, 0] = C[2, 2] = 1.0 / kt
+    C[1, 1] = C[3, 3] = 1.0 / kr
     return C
+
+
+def tip_t(R: np.ndarray, B: np.ndarray, Cj: np.ndarray | None = None) -> np.ndarray:
+    """tip_receptance in frequency-last layout: R (4, 4, n), B (8, 8, n), joint compliance Cj
+    (4, 4, n) or None -> (4, 4, n)."""
+    S = R + B[:4, :4]
+    if Cj is not None:
+        S = S + Cj
+    return B[4:, 4:] - bt.mm(B[4:, :4], bt.solve(S, B[:4, 4:]))
 
 
 def couple_rigid(A: np.ndarray, B: np.ndarray) -> np.ndarray:
@@ -101,5 +127,4 @@ def tip_receptance(R_base_free_end: np.ndarray, B: np.ndarray, joint=None, frequ
             raise ValueError("frequency_hz: required with a Joint (its damping is iωc)")
         joint = joint_dynamic_stiffness(joint, frequency_hz)
     Cj = _joint_compliance(R.shape[0], joint)
-    S = R + B11 if Cj is None else R + B11 + Cj
-    return B22 - B21 @ np.linalg.solve(S, B12)
+    return bt.from_t(tip_t(bt.to_t(R), bt.to_t(B), None if Cj is None else bt.to_t(Cj)))

@@ -24,6 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .batched import from_t, to_t
+
 
 __all__ = ["segment_receptance", "segment_static_stiffness", "natural_frequencies", "Section",
            "section_of", "planar_to_station", "planar_static_stiffness",
@@ -116,20 +118,29 @@ def _check_speed(speed_rpm) -> float:
     return s
 
 
+def station_t(Rxx: np.ndarray, Rxy: np.ndarray) -> np.ndarray:
+    """(8, 8, n) station-order receptance from planar blocks in frequency-last layout (4, 4, n):
+    Rxx in-plane [U1, Ψ1, U2, Ψ2] (the same in both planes), Rxy x response per y load
+    (R_yx = −R_xy)."""
+    n = Rxx.shape[-1]
+    out = np.empty((8, 8, n), dtype=complex)
+    o = out.reshape(2, 2, 2, 2, 2, 2, n)  # (end_i, plane_i, dof_i, end_j, plane_j, dof_j, n)
+    xx, xy = Rxx.reshape(2, 2, 2, 2, n), Rxy.reshape(2, 2, 2, 2, n)
+    o[:, 0, :, :, 0, :] = xx
+    o[:, 1, :, :, 1, :] = xx
+    o[:, 0, :, :, 1, :] = xy
+    o[:, 1, :, :, 0, :] = -xy
+    out *= _SIGN2[:, :, None]
+    return out
+
+
 def planar_to_station(Rxx: np.ndarray, Rxy: np.ndarray) -> np.ndarray:
     """Assemble the (n, 8, 8) station-order receptance from planar blocks.
 
     Rxx (n, 4, 4): in-plane receptance [U1, Ψ1, U2, Ψ2] (same in both planes, axisymmetric segment);
     Rxy (n, 4, 4): x-plane response per y-plane load (R_yx = −R_xy).
     """
-    n = Rxx.shape[0]
-    out = np.empty((n, 8, 8), dtype=complex)
-    out[:, _X[:, None], _X] = Rxx
-    out[:, _Y[:, None], _Y] = Rxx
-    out[:, _X[:, None], _Y] = Rxy
-    out[:, _Y[:, None], _X] = -Rxy
-    out *= _SIGN2
-    return out
+    return from_t(station_t(to_t(Rxx), to_t(Rxy)))
 
 
 def _planar_end_matrices(sec: Section, omega, spin: float, loss_factor: float, normalize: bool = True):
@@ -212,22 +223,34 @@ def segment_receptance(segment, material, frequency_hz, speed_rpm, method: str =
         raise ValueError(f"method: must be 'analytical' or 'exact', got {method!r}")
     if n_modes is not None and (int(n_modes) != n_modes or n_modes < 0):
         raise ValueError(f"n_modes: must be a non-negative integer or None, got {n_modes!r}")
-    omega = 2.0 * math.pi * f
-    Omega = speed * RPM_TO_RAD_S
-    pos = omega > 0
-    Rxx = np.full((f.size, 4, 4), np.nan, dtype=complex)
-    Rxy = np.full((f.size, 4, 4), np.nan, dtype=complex)
-    if np.any(pos):
-        w = omega[pos]
-        if method == "exact":
-            xx, xy = _exact_blocks(sec, w, Omega, sec.loss_factor)
-        else:
-            w_hi = max(_W_HI_FACTOR * float(w.max()), 2.0 * math.pi * 2000.0)
-            from . import timoshenko_modes as _modes
+    return from_t(segment_t(sec, 2.0 * math.pi * f, speed * RPM_TO_RAD_S, method, n_modes, residual))
 
-            xx, xy = _modes.modal_blocks(sec, w, Omega, n_modes, w_hi, residual)
-        Rxx[pos], Rxy[pos] = xx, xy
-    return planar_to_station(Rxx, Rxy)
+
+def segment_t(sec: Section, omega: np.ndarray, Omega: float, method: str = "analytical",
+              n_modes=None, residual: bool = True) -> np.ndarray:
+    """segment_receptance in frequency-last layout (8, 8, n) from a Section; omega (n,) rad/s,
+    Omega rad/s. NaN where omega == 0."""
+    pos = omega > 0
+    n = omega.size
+    if np.all(pos):
+        xx, xy = _blocks_t(sec, omega, Omega, method, n_modes, residual)
+        return station_t(xx, xy)
+    Rxx = np.full((4, 4, n), np.nan, dtype=complex)
+    Rxy = np.full((4, 4, n), np.nan, dtype=complex)
+    if np.any(pos):
+        xx, xy = _blocks_t(sec, omega[pos], Omega, method, n_modes, residual)
+        Rxx[:, :, pos], Rxy[:, :, pos] = xx, xy
+    return station_t(Rxx, Rxy)
+
+
+def _blocks_t(sec, w, Omega, method, n_modes, residual):
+    if method == "exact":
+        xx, xy = _exact_blocks(sec, w, Omega, sec.loss_factor)
+        return to_t(xx), to_t(xy)
+    from . import timoshenko_modes as _modes
+
+    w_hi = max(_W_HI_FACTOR * float(w.max()), 2.0 * math.pi * 2000.0)
+    return _modes.modal_blocks(sec, w, Omega, n_modes, w_hi, residual)
 
 
 def segment_static_stiffness(segment, material) -> np.ndarray:
@@ -235,8 +258,7 @@ def segment_static_stiffness(segment, material) -> np.ndarray:
     including the hysteretic factor (1 + iγ); station order as segment_receptance. N/m, N, N m."""
     sec = section_of(segment, material)
     Kp = planar_static_stiffness(sec) * (1.0 + 1j * sec.loss_factor)
-    Z = np.zeros((4, 4))
-    return planar_to_station(Kp[None], Z[None])[0]
+    return station_t(Kp[:, :, None], np.zeros((4, 4, 1)))[:, :, 0]
 
 
 def natural_frequencies(segment, material, speed_rpm, n_modes: int = 4):

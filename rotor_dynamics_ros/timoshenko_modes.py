@@ -218,18 +218,6 @@ def inertia_relief_flexibility(sec: Section):
     return G0, G2
 
 
-def _residual(sec: Section, n0: FamilyModes, w: np.ndarray, gamma: float) -> np.ndarray:
-    """Omitted elastic modes, expanded to second order in ω/ω_r (modal stiffness k_r(1 + iγ)):
-    Σ_{r>N} φφᵀ [1/(k_r(1+iγ)) + ω²/(k_r ω_r² (1+iγ)²)], (n, 4, 4)."""
-    G0, G2 = (g.copy() for g in inertia_relief_flexibility(sec))
-    el = ~n0.nutation
-    if np.any(el):
-        G0 -= np.einsum("m,mi,mj->ij", 1.0 / n0.k[el], n0.phi[el], n0.phi[el])
-        G2 -= np.einsum("m,mi,mj->ij", 1.0 / (n0.k[el] * n0.omega[el] ** 2), n0.phi[el], n0.phi[el])
-    c = 1.0 + 1j * gamma
-    return G0[None] / c + (w * w)[:, None, None] * G2[None] / (c * c)
-
-
 @lru_cache(maxsize=1024)
 def damped_poles(sec: Section, spin: float, n_modes) -> np.ndarray:
     """Complex poles p_r (rad/s) of one family with hysteretic damping: roots of det F(p) = 0 of
@@ -263,27 +251,53 @@ def damped_poles(sec: Section, spin: float, n_modes) -> np.ndarray:
     return out
 
 
-def _modal_terms(fam: FamilyModes, w, gamma, skip_nutation, poles=None):
-    """Per-family sums: (Σ ω_r φφᵀ/(d_r D_r), Σ iω φφᵀ/(d_r D_r)), each (n, 4, 4); D_r = p_r² − ω²
-    with the damped poles p_r (default ω_r²(1 + iγ_r))."""
+def _family_terms(fam: FamilyModes, w, gamma, skip_nutation, poles=None):
+    """One family's modal terms as (shapes (m, 16), g_xx (m, n), g_xy (m, n)): the family adds
+    Σ_r φφᵀ g_xx,r(ω) to R_xx and Σ_r φφᵀ g_xy,r(ω) to R_xy with g_xx = ω_r/(d_r D_r),
+    g_xy = iω/(d_r D_r), D_r = p_r² − ω² (damped poles p_r; default ω_r²(1 + iγ_r))."""
     sel = ~fam.nutation if skip_nutation else np.ones(fam.omega.size, bool)
     wr, d, k, phi = fam.omega[sel], fam.d[sel], fam.k[sel], fam.phi[sel]
-    if wr.size == 0:
-        z = np.zeros((w.size, 4, 4), complex)
-        return z, z
     if poles is None:
-        p2 = wr * wr * (1.0 + 1j * gamma * 2.0 * k / (wr * d))
+        p2 = wr * wr * (1.0 + 1j * gamma * 2.0 * k / np.where(wr * d > 0, wr * d, 1.0))
     else:
         p2 = np.asarray(poles)[sel] ** 2
-    D = p2 - (w * w)[:, None]  # (n, m)
-    outer = np.einsum("mi,mj->mij", phi, phi)
-    xx = np.einsum("nm,mij->nij", wr / (d * D), outer)
-    xy = np.einsum("nm,mij->nij", 1j * w[:, None] / (d * D), outer)
-    return xx, xy
+    inv = 1.0 / (d[:, None] * (p2[:, None] - (w * w)[None, :]))  # (m, n)
+    shapes = (phi[:, :, None] * phi[:, None, :]).reshape(-1, 16)
+    return shapes, wr[:, None] * inv, (1j * w)[None, :] * inv
+
+
+def _combine(xx_terms, xy_terms, n):
+    """R_xx, R_xy (4, 4, n) from lists of (shapes (m, 16), g (m, n)) with one real matrix product:
+    the 16 planar entries are real combinations of the complex frequency functions g."""
+    P = np.zeros((32, sum(s.shape[0] for s, _ in xx_terms) + sum(s.shape[0] for s, _ in xy_terms)))
+    G = np.empty((P.shape[1], n), dtype=complex)
+    col = 0
+    for row, terms in ((0, xx_terms), (16, xy_terms)):
+        for shapes, g in terms:
+            m = shapes.shape[0]
+            P[row:row + 16, col:col + m] = shapes.T
+            G[col:col + m] = g
+            col += m
+    out = (P @ G.view(float)).view(complex)  # (32, n): real P times (re, im) pairs of G
+    return out[:16].reshape(4, 4, n), out[16:].reshape(4, 4, n)
+
+
+def _residual_terms(sec: Section, n0: FamilyModes, w: np.ndarray, gamma: float):
+    """Omitted elastic modes, expanded to second order in ω/ω_r (modal stiffness k_r(1 + iγ)):
+    Σ_{r>N} φφᵀ [1/(k_r(1+iγ)) + ω²/(k_r ω_r² (1+iγ)²)], as (shapes (2, 16), g (2, n))."""
+    G0, G2 = (g.copy() for g in inertia_relief_flexibility(sec))
+    el = ~n0.nutation
+    if np.any(el):
+        G0 -= np.einsum("m,mi,mj->ij", 1.0 / n0.k[el], n0.phi[el], n0.phi[el])
+        G2 -= np.einsum("m,mi,mj->ij", 1.0 / (n0.k[el] * n0.omega[el] ** 2), n0.phi[el], n0.phi[el])
+    c = 1.0 + 1j * gamma
+    g = np.stack([np.full(w.size, 1.0 / c), (w * w) / (c * c)])
+    return np.stack([G0.ravel(), G2.ravel()]), g
 
 
 def modal_blocks(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi: float, residual: bool):
-    """Planar (R_xx, R_xy), each (n, 4, 4), of the modal sum at spin Omega (rad/s), w > 0 rad/s."""
+    """Planar (R_xx, R_xy), each (4, 4, n) (frequency last), of the modal sum at spin Omega (rad/s)
+    on w > 0 rad/s."""
     gam = sec.loss_factor
     Oa = abs(float(Omega))
     sgn = -1.0 if Omega < 0 else 1.0
@@ -293,29 +307,29 @@ def modal_blocks(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi: float
     t = np.array([1.0, 0.0, 1.0, 0.0])
     rho, mA0, mI0 = _rigid_rotation(sec)
     It = mA0 + mI0
-    w2 = (w * w)[:, None, None]
-    Rxx = -np.outer(t, t)[None] / (m * w2) + 0j
-    Rxy = np.zeros((w.size, 4, 4), complex)
+    tt, rr = np.outer(t, t).ravel()[None], np.outer(rho, rho).ravel()[None]
+    w2 = w * w
+    xx = [(tt, (-1.0 / (m * w2))[None] + 0j)]  # rigid translation (eq. 55)
+    xy = []
     if Oa == 0.0:
-        Rxx = Rxx - np.outer(rho, rho)[None] / (It * w2)
-        xx, _ = _modal_terms(n0, w, gam, False)
-        Rxx = Rxx + 2.0 * xx
+        xx.append((rr, (-1.0 / (It * w2))[None] + 0j))  # rigid rotation (eq. 56)
+        s0, gx, _ = _family_terms(n0, w, gam, False)
+        xx.append((s0, 2.0 * gx))  # forward and backward coincide
     else:
         fp = family_modes(sec, Oa, N, None)
         fm = family_modes(sec, -Oa, N, None)
         rigid_nut = bool(np.any(fp.nutation)) and np.array_equal(fp.phi[fp.nutation][0], rho)
-        xp, yp = _modal_terms(fp, w, gam, rigid_nut, damped_poles(sec, Oa, N))
-        xm, ym = _modal_terms(fm, w, gam, False, damped_poles(sec, -Oa, N))
-        Rxx = Rxx + xp + xm
+        sp, gxp, gyp = _family_terms(fp, w, gam, rigid_nut, damped_poles(sec, Oa, N))
+        sm, gxm, gym = _family_terms(fm, w, gam, False, damped_poles(sec, -Oa, N))
+        xx += [(sp, gxp), (sm, gxm)]
+        xy += [(sp, sgn * gyp), (sm, -sgn * gym)]
         Gam = 2.0 * sec.rho_i * Oa * L
-        rr = np.outer(rho, rho)[None]
         if rigid_nut:  # nutation at ω_n + the 1/ω rigid pole, combined without cancellation
             wn = float(fp.omega[fp.nutation][0])
-            Rxx = Rxx + rr / (It * (wn * wn - w2))
-            zero_and_nut = 1j * rr * wn * wn / (Gam * w[:, None, None] * (wn * wn - w2))
-        else:
-            zero_and_nut = 1j * rr / (Gam * w[:, None, None])
-        Rxy = sgn * (yp - ym + zero_and_nut)
+            xx.append((rr, (1.0 / (It * (wn * wn - w2)))[None] + 0j))
+            xy.append((rr, (sgn * 1j * wn * wn / (Gam * w * (wn * wn - w2)))[None]))
+        else:  # the rotational rigid-body pole at ω = 0 of a spinning segment is simple
+            xy.append((rr, (sgn * 1j / (Gam * w))[None]))
     if residual:
-        Rxx = Rxx + _residual(sec, n0, w, gam)
-    return Rxx, Rxy
+        xx.append(_residual_terms(sec, n0, w, gam))
+    return _combine(xx, xy, w.size)
