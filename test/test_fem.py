@@ -202,3 +202,27 @@ def test_campbell_forward_rises_backward_falls():
     assert np.all(np.diff(back) < 0) and np.all(np.diff(fwd) > 0)
     assert list(c.whirl[2, 6:8]) == ["backward", "forward"]
     assert len(model_modes(model, "T1", 0.0, 4500.0, 0.02)) == 12
+
+
+def test_rotational_and_cross_bearing_terms_statically():
+    d, L = 0.03, 0.4
+    A, I = _section(d)
+    E = STEEL.youngs_modulus
+    kGA = cowper_shear_coefficient(0.3, d, 0.0) * STEEL.shear_modulus * A
+    # (a) a bearing that also resists tilt clamps the shaft: a cantilever, δ = L³/(3EI) + L/(κGA)
+    clamp = Bearing("clamp", 0.0, 1e15, 1e15, k_theta_x=1e15, k_theta_y=1e15)
+    s = fem_system([(Segment(L, d), STEEL)], [clamp], max_element_length=0.05)
+    tip = s.n_dof - 4
+    R = s.receptance([0.0], np.arange(tip, tip + 4))[0].real
+    cantilever = L**3 / (3 * E * I) + L / kGA
+    assert R[0, 0] == pytest.approx(cantilever, rel=1e-6) and R[2, 2] == pytest.approx(cantilever, rel=1e-6)
+    assert R[1, 1] == pytest.approx(L / (E * I), rel=1e-6)  # tip moment -> tip tilt
+    # (b) two equal bearings with cross terms at the ends, force at mid-span: by symmetry the shaft
+    # translates as inv(2K) plus the simply supported deflection L³/(48EI) + L/(4κGA) in each plane.
+    K = np.array([[5e7, 2e7], [-1e7, 8e7]])  # kxy = 2e7 (force x per displacement y), kyx = -1e7
+    bs = [Bearing(n, z, K[0, 0], K[1, 1], kxy=K[0, 1], kyx=K[1, 0]) for n, z in (("a", 0.0), ("b", L))]
+    s = fem_system([(Segment(L / 2, d), STEEL), (Segment(L / 2, d), STEEL)], bs, max_element_length=0.05)
+    mid = int(np.argmin(abs(s.node_z - L / 2)))
+    R = s.receptance([0.0], [4 * mid, 4 * mid + 2])[0].real
+    expected = np.linalg.inv(2 * K) + (L**3 / (48 * E * I) + L / (4 * kGA)) * np.eye(2)
+    np.testing.assert_allclose(R, expected, rtol=1e-9)
