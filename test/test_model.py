@@ -5,14 +5,14 @@ import numpy as np
 import pytest
 import yaml
 
-from rotor_dynamics_ros import model as model_module
+from rotor_dynamics_ros import model_file
 from rotor_dynamics_ros.model import (DEFAULT_MODEL_PATH, Bearing, Material, Model, ModelError, Segment,
                                       Tool, load_model, parse_model, tool_from_segments)
 
 
 def _good():
     with open(DEFAULT_MODEL_PATH, encoding="utf-8") as fh:
-        return yaml.load(fh.read(), Loader=model_module._Loader)  # the package's YAML 1.2 floats
+        return yaml.load(fh.read(), Loader=model_file._Loader)  # the package's YAML 1.2 floats
 
 
 def _errors(mapping):
