@@ -206,9 +206,14 @@ def fem_system(pieces, bearings=(), joints=None, speed_rpm: float = 0.0,
 
     bearings: Bearing objects at positions in [0, total length] (a node is placed there);
     joints: {i: Joint} for a flexible joint between piece i−1 and piece i (two coincident nodes);
-    each piece is cut into equal elements no longer than max_element_length (m), or into
-    ``n_elements`` elements per piece if given.
+    each piece (split at the bearings inside it) is cut into equal elements no longer than
+    max_element_length (m), or into ``n_elements`` elements per part if given.
     """
+    if n_elements is not None and (int(n_elements) != n_elements or n_elements < 1):
+        raise ValueError(f"n_elements: must be an integer >= 1, got {n_elements!r}")
+    if not (isinstance(max_element_length, (int, float)) and math.isfinite(max_element_length)
+            and max_element_length > 0):
+        raise ValueError(f"max_element_length: must be a finite length > 0 m, got {max_element_length!r}")
     joints = dict(joints or {})
     z0, nodes, elements, joint_pairs = 0.0, [0.0], [], []
     cuts = sorted(float(b.position) for b in bearings)
@@ -217,10 +222,10 @@ def fem_system(pieces, bearings=(), joints=None, speed_rpm: float = 0.0,
         if i in joints and i > 0:
             nodes.append(z0)  # second node at the same z, on the far side of the joint
             joint_pairs.append((len(nodes) - 2, len(nodes) - 1, joints[i]))
-        inner = [c for c in cuts if z0 + 1e-12 < c < z1 - 1e-12] if n_elements is None else []
+        inner = [c for c in cuts if z0 + 1e-12 < c < z1 - 1e-12]
         stops = [z0, *inner, z1]
         for a, b in zip(stops[:-1], stops[1:]):
-            n = n_elements or max(1, math.ceil((b - a) / max_element_length - 1e-9))
+            n = int(n_elements) if n_elements else max(1, math.ceil((b - a) / max_element_length - 1e-9))
             for k in range(1, n + 1):
                 elements.append((len(nodes) - 1, seg, mat, (b - a) / n))
                 nodes.append(a + (b - a) * k / n)

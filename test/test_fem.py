@@ -226,3 +226,14 @@ def test_rotational_and_cross_bearing_terms_statically():
     R = s.receptance([0.0], [4 * mid, 4 * mid + 2])[0].real
     expected = np.linalg.inv(2 * K) + (L**3 / (48 * E * I) + L / (4 * kGA)) * np.eye(2)
     np.testing.assert_allclose(R, expected, rtol=1e-9)
+
+
+def test_bad_mesh_arguments_name_the_field():
+    with pytest.raises(ValueError, match="max_element_length"):
+        fem_system([(Segment(0.1, 0.01), STEEL)], max_element_length=0.0)
+    with pytest.raises(ValueError, match="n_elements"):
+        fem_segment_receptance(Segment(0.1, 0.01), STEEL, [10.0], 0.0, n_elements=0)
+    with pytest.raises(ValueError, match="speed_rpm"):
+        fem_tool_tip_frf(load_model(), "T1", float("nan"), [10.0])
+    with pytest.raises(ValueError, match="frequency_hz"):
+        fem_tool_tip_frf(load_model(), "T1", 0.0, [-1.0])
