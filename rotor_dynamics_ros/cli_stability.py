@@ -15,6 +15,7 @@ import numpy as np
 
 from rotor_dynamics_ros import recommend as rec
 from rotor_dynamics_ros import stability as st
+from rotor_dynamics_ros.stability_grid import refine_for_lobes, resolution_notes
 
 BOUNDARY_HEADER = "speed_rpm,depth_limit_m,chatter_frequency_hz,lobe"
 
@@ -62,10 +63,15 @@ def _common(p, speed_range_required: bool = True) -> None:
     p.add_argument("--speed-min", type=float, required=speed_range_required, help="lowest speed, rpm")
     p.add_argument("--speed-max", type=float, required=speed_range_required, help="highest speed, rpm")
     p.add_argument("--fmax", type=float, default=4500.0, help="model FRF: highest frequency, Hz (4500)")
-    p.add_argument("--df", type=float, default=0.5, help="model FRF: frequency step, Hz (0.5)")
+    p.add_argument("--df", type=float, default=2.0,
+                   help="model FRF: base frequency step, Hz (default 2), refined where lobes jump")
+    p.add_argument("--lobe-tol", type=float, default=0.02,
+                   help="model FRF: refine until consecutive lobe points differ < this (default 0.02)")
     p.add_argument("--method", choices=("analytical", "exact", "fem"), default="analytical")
     p.add_argument("--frf-speed-step", type=float, default=rec.DEFAULT_FRF_SPEED_STEP_RPM,
                    help="model input: FRF speed-node spacing, rpm (default 2500)")
+    p.add_argument("--rtol", type=float, default=None,
+                   help="model input: refine the speed nodes until interpolation changes < RTOL (e.g. 0.01)")
 
 
 class _Source:
@@ -85,6 +91,7 @@ class _Source:
             self.measured = read_frf(args.frf)
             if self.measured.note:
                 self.notes.append(self.measured.note)
+            self.notes += resolution_notes(self.measured.frequency_hz, self.measured.H)
             if args.teeth is None or args.diameter is None:
                 raise ValueError("--teeth, --diameter: required with --frf (no tool data in an FRF file)")
             self.label = os.path.basename(args.frf)
@@ -104,6 +111,8 @@ class _Source:
             self.frequency_hz = args.df * np.arange(1, n + 1)  # 0 Hz is singular for free-free segments
             self.method = args.method
             self._assembly = None
+            self.lobe_tol = args.lobe_tol
+            self.frequency_counts = []
             self.label = f"{self.model.name}, tool {self.tool.id}"
         if args.workpiece_frf:
             from rotor_dynamics_ros.frf_io import read_frf
@@ -120,24 +129,32 @@ class _Source:
         return self.measured.frequency_hz if not self.from_model else self.frequency_hz
 
     def frf_at(self, speed_rpm):
-        """(frequency_hz, H) at speed_rpm."""
+        """(frequency_hz, H) at speed_rpm: the base grid refined where the lobes need it."""
         if not self.from_model:
             return self.measured.frequency_hz, self.measured.H
+        f, H, _ = refine_for_lobes(lambda f: self._frf(speed_rpm, f), self.frequency_hz, self.cutting,
+                                   tol=self.lobe_tol)
+        self.frequency_counts.append(f.size)
+        return f, H
+
+    def _frf(self, speed_rpm, frequency_hz):
         if self.method == "fem":
             from rotor_dynamics_ros.fem import fem_tool_tip_frf
 
-            frf = fem_tool_tip_frf(self.model, self.tool, speed_rpm, self.frequency_hz)
+            frf = fem_tool_tip_frf(self.model, self.tool, speed_rpm, frequency_hz)
         else:
             if self._assembly is None:
                 from rotor_dynamics_ros.assembly import Assembly
 
                 self._assembly = Assembly(self.model)
-            frf = self._assembly.tool_tip_frf(self.tool, speed_rpm, self.frequency_hz, method=self.method)
-        return frf.frequency_hz, frf.H
+            frf = self._assembly.tool_tip_frf(self.tool, speed_rpm, frequency_hz, method=self.method)
+        return frf.H
 
     def workpiece_H(self):
         if self.workpiece is None:
             return None
+        if self.from_model:
+            raise ValueError("--workpiece-frf: only with --frf input (its frequency axis must match)")
         f = self.frequency()
         w = self.workpiece
         if w.frequency_hz.shape != f.shape or not np.allclose(w.frequency_hz, f):
@@ -172,12 +189,13 @@ def compute(args, grid):
     seconds)."""
     source = _Source(args)
     cutting = _cutting(args, source)
+    source.cutting = cutting
     hw = source.workpiece_H()
     t0 = time.perf_counter()
     if source.from_model:
         nodes = rec.frf_speed_nodes(float(grid.min()), float(grid.max()), args.frf_speed_step)
         result = rec.speed_dependent_boundary(source.frf_at, nodes, cutting, speed_rpm=grid,
-                                              H_workpiece=hw, idle=True)
+                                              H_workpiece=hw, idle=True, rtol=args.rtol)
         return source, cutting, result, result.idle, list(result.node_lobes), time.perf_counter() - t0
     f, H = source.frf_at(None)
     lobes = st.zoa_lobes(f, H, cutting, H_workpiece=hw, speed_min_rpm=float(grid.min()))
@@ -208,6 +226,11 @@ def cmd_lobes(args) -> int:
         idle_path = args.idle_out or os.path.splitext(args.out)[0] + ".idle.csv"
         write_boundary_csv(idle_path, idle)
         print(f"  idle-FRF boundary -> {idle_path}")
+        est = "" if boundary.error_estimate is None else f", refinement estimate {100 * boundary.error_estimate:.2f}%"
+        counts = source.frequency_counts
+        print(f"  FRFs at {boundary.frf_speeds_rpm.size} speeds (+ idle), {min(counts)}-{max(counts)} "
+              f"frequencies each{est}; time: "
+              + ", ".join(f"{k} {v:.2f} s" for k, v in boundary.timings_s.items()))
         _print_comparison(boundary, idle)
     else:
         i = int(np.argmin(boundary.depth_limit_m))
