@@ -35,7 +35,8 @@ from rclpy.serialization import serialize_message  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402
 
 from rotor_dynamics_ros.mcap_recover import recover  # noqa: E402
-from rotor_dynamics_ros.recording import CHUNK_SIZE, SessionRecorder  # noqa: E402
+from rotor_dynamics_ros.recording import SessionRecorder  # noqa: E402
+from rotor_dynamics_ros.rosbag2_layout import CHUNK_SIZE  # noqa: E402
 
 CONFIG = {"model_yaml": "name: bench\n", "model_file": "bench.yaml", "parameters": {}}
 
@@ -194,11 +195,15 @@ def main(argv=None) -> int:
             path = verify_session(tmp / "verify", 10_000)
             make_s = time.perf_counter() - t
             report = verify(path, progress=False)
+            io_s = report.seconds - report.compute_seconds
             result["verify"] = {"messages": report.messages, "outputs": report.outputs, "seconds": report.seconds,
-                                "messages_per_s": report.messages / report.seconds, "ok": report.ok,
+                                "compute_seconds": report.compute_seconds,
+                                "messages_per_s": report.messages / report.seconds,
+                                "messages_per_s_without_recompute": report.messages / io_s, "ok": report.ok,
                                 "session_build_s": make_s}
             rows.append(("replay --mode verify, 10 000 speeds", f"{report.messages / report.seconds:,.0f} msg/s",
-                         f"{report.messages} msgs, {report.outputs} outputs", "PASS" if report.ok else "FAIL"))
+                         f"{report.messages} msgs, {report.outputs} outputs, {report.compute_seconds:.1f} s in "
+                         f"Pipeline ({report.messages / io_s:,.0f} msg/s without)", "PASS" if report.ok else "FAIL"))
         except ImportError as exc:
             result["verify"] = {"skipped": str(exc)}
             rows.append(("replay --mode verify", "skipped", str(exc), ""))
@@ -206,6 +211,10 @@ def main(argv=None) -> int:
         try:
             sys.path.insert(0, str(ROOT / "bench"))
             import bench_node
+
+            from rotor_dynamics_ros.demo import claim_domain_id
+
+            os.environ["ROS_DOMAIN_ID"] = str(claim_domain_id())
 
             with tempfile.TemporaryDirectory() as tmp:
                 sessions = {("on" if r else "off"): bench_node.run_session(r, 5, Path(tmp) / f"rec_{r}")

@@ -17,7 +17,7 @@ from mcap.records import Attachment, Channel, Chunk, Footer, Header, Message, Me
 from mcap.stream_reader import StreamReader, breakup_chunk
 from mcap.writer import CompressionType, Writer
 
-from rotor_dynamics_ros.recording import CHUNK_SIZE, rosbag2_metadata_yaml
+from rotor_dynamics_ros.rosbag2_layout import CHUNK_SIZE, rosbag2_metadata_yaml
 
 MAGIC = b"\x89MCAP0\r\n"
 _OP_HEADER, _OP_FOOTER = 0x01, 0x02

@@ -28,7 +28,8 @@ from rclpy.serialization import serialize_message
 from rosbags.highlevel import AnyReader
 from std_msgs.msg import Float64, String
 
-from rotor_dynamics_ros.recording import SessionRecorder, default_record_directory, message_definition
+from rotor_dynamics_ros.recording import SessionRecorder, default_record_directory
+from rotor_dynamics_ros.rosbag2_layout import message_definition
 
 SHARE = Path(sys.prefix) / "share"
 CONFIG = {"model_yaml": "name: test\n", "model_file": "/models/test.yaml",
