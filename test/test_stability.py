@@ -364,3 +364,26 @@ def test_default_model_rotating_boundary_differs_from_idle():
     change = res.boundary.depth_limit_m / res.idle.depth_limit_m - 1
     assert np.max(np.abs(change)) > 0.05  # the paper: 14–67 % at 20–40 krpm
     assert interpolation_error(lambda s: asm.tool_tip_frf(tool, s, f), res, c)["max_relative_error"] < 0.03
+
+
+# ---------------------------------------------------------------- frequency grid for lightly damped modes
+def test_lobe_refinement_recovers_a_lightly_damped_mode():
+    from rotor_dynamics_ros.stability_grid import refine_for_lobes, resolution_notes
+
+    zeta, fn, k = 0.001, 503.3, 3e7  # half-power width 2ζfn ≈ 1 Hz: a 2 Hz grid cannot see the peak
+    m = k / (2 * np.pi * fn) ** 2
+    c_visc = 2 * zeta * math.sqrt(k * m)
+
+    def frf(f):
+        return only(single(k, m, c_visc, f), None, f)
+
+    base = np.arange(2.0, 2000.0, 2.0)
+    closed = 2 * k * zeta * (1 + zeta) / KR  # N = 4 slotting, mode along x
+    grid = np.linspace(4000, 30000, 2601)
+    coarse = st.boundary_from_frf(base, frf(base), cut(), grid).depth_limit_m.min()
+    assert abs(coarse / closed - 1) > 0.03
+    assert resolution_notes(base, frf(base))
+    f, H, rounds = refine_for_lobes(frf, base, cut(), tol=0.02)
+    assert f.size < 3 * base.size
+    assert st.boundary_from_frf(f, H, cut(), grid).depth_limit_m.min() == pytest.approx(closed, rel=3e-3)
+    assert not resolution_notes(f, H)
