@@ -264,7 +264,8 @@ def segment_static_stiffness(segment, material) -> np.ndarray:
 def natural_frequencies(segment, material, speed_rpm, n_modes: int = 4):
     """Undamped free–free natural frequencies (Hz) from the characteristic equation (eqs. 12–24).
 
-    Returns (forward, backward): arrays of the first ``n_modes`` elastic roots of each whirl family,
+    Returns (forward, backward): forward = whirling with the spin (either sign of speed_rpm);
+    arrays of the first ``n_modes`` elastic roots of each whirl family,
     below the second-spectrum cut-off (fewer if the cut-off comes first). At speed the forward family
     also has the near-rigid nutation root; it is not included here.
     """
@@ -274,6 +275,5 @@ def natural_frequencies(segment, material, speed_rpm, n_modes: int = 4):
     Omega = abs(_check_speed(speed_rpm)) * RPM_TO_RAD_S
     fw = _modes.family_modes(sec, +Omega, int(n_modes), None)
     bw = _modes.family_modes(sec, -Omega, int(n_modes), None)
-    sign = -1.0 if _check_speed(speed_rpm) < 0 else 1.0
-    fwd, bwd = fw.omega[~fw.nutation] / (2 * math.pi), bw.omega[~bw.nutation] / (2 * math.pi)
-    return (fwd, bwd) if sign > 0 else (bwd, fwd)
+    # the family with J = ρI(ω² − 2|Ω|ω) whirls with the spin, whichever its sign
+    return fw.omega[~fw.nutation] / (2 * math.pi), bw.omega[~bw.nutation] / (2 * math.pi)

@@ -28,8 +28,8 @@ import numpy as np
 
 from .timoshenko import Section, _planar_end_matrices, _planar_exact
 
-__all__ = ["FamilyModes", "family_modes", "modal_blocks", "inertia_relief_flexibility", "cutoff",
-           "damped_poles"]
+__all__ = ["FamilyModes", "family_modes", "modal_blocks", "tail_coefficients", "cutoff",
+           "damped_poles", "damped_modes"]
 
 _N_SCAN = 1500  # scan points per family; roots of one family are >= several hundred Hz apart
 _N_BISECT = 48
@@ -64,13 +64,33 @@ def _alpha_beta(sec: Section, w: np.ndarray, spin: float):
     return alpha, beta, lam, delta
 
 
-def _char_matrix(sec: Section, w: np.ndarray, spin: float) -> np.ndarray:
-    """(m, 4, 4) real free–free boundary matrix; rows L·V/κGA, L²·M/EI at z = 0 and z = L."""
+def _alpha_beta_damped(sec: Section, p: np.ndarray, spin: float):
+    """α, β, λ, δ at complex frequencies p with the hysteretic stiffnesses EI(1+iγ), κGA(1+iγ)."""
+    c1 = 1.0 + 1j * sec.loss_factor
+    EI, kGA = sec.ei * c1, sec.kga * c1
+    J = sec.rho_i * (p * p - 2.0 * spin * p)
+    K = sec.rho_a * p * p / kGA
+    a = EI * kGA
+    b = EI * sec.rho_a * p * p + kGA * J
+    c = sec.rho_a * p * p * (J - kGA)
+    disc = np.sqrt(b * b - 4.0 * a * c)
+    disc = np.where((b.real * disc.real + b.imag * disc.imag) >= 0, disc, -disc)
+    q = -0.5 * (b + disc)
+    r1, r2 = q / a, c / q
+    s_pos = np.where(r1.real > r2.real, r1, r2)  # continues β² > 0 of the undamped problem
+    s_neg = np.where(r1.real > r2.real, r2, r1)
+    alpha, beta = np.sqrt(-s_neg), np.sqrt(s_pos)
+    return alpha, beta, (alpha * alpha - K) / alpha, (beta * beta + K) / beta
+
+
+def _char_matrix(sec: Section, w: np.ndarray, spin: float, damped: bool = False) -> np.ndarray:
+    """(m, 4, 4) free–free boundary matrix; rows L·V/κGA, L²·M/EI at z = 0 and z = L. Real for
+    the undamped problem; complex (complex w) for the damped one."""
     L = sec.length
-    al, be, lam, de = _alpha_beta(sec, w, spin)
+    al, be, lam, de = (_alpha_beta_damped if damped else _alpha_beta)(sec, w, spin)
     E, sa, ca = np.exp(-be * L), np.sin(al * L), np.cos(al * L)
     z = np.zeros_like(w)
-    B = np.empty((w.size, 4, 4))
+    B = np.empty((w.size, 4, 4), dtype=complex if damped else float)
     B[:, 0] = np.stack([al - lam, z, de - be, (be - de) * E], -1) * L
     B[:, 1] = np.stack([z, -lam * al, de * be, de * be * E], -1) * L * L
     B[:, 2] = np.stack([(al - lam) * ca, (lam - al) * sa, (de - be) * E, be - de], -1) * L
@@ -99,13 +119,14 @@ def _gauss(n):
     return 0.5 * (x + 1.0), 0.5 * wq
 
 
-def _shapes(sec: Section, w: np.ndarray, spin: float):
-    """End values (m, 4) and m_A, m_I of the eigenfunctions at the roots w."""
+def _shapes(sec: Section, w: np.ndarray, spin: float, damped: bool = False):
+    """End values (m, 4), m_A = ∫ρAU², m_I = ∫ρIΨ² and strain energy k of the eigenfunctions at
+    the roots w (complex roots and complex shapes, no conjugation, when damped)."""
     L = sec.length
-    B = _char_matrix(sec, w, spin)
-    C = np.linalg.svd(B)[2][:, -1, :]  # null vector: coefficients of the four basis functions
-    al, be, lam, de = _alpha_beta(sec, w, spin)
-    n = max(48, int(np.max(al) * L / math.pi * 10) + 16)
+    B = _char_matrix(sec, w, spin, damped)
+    C = np.linalg.svd(B)[2][:, -1, :].conj()  # null vector: coefficients of the basis functions
+    al, be, lam, de = (_alpha_beta_damped if damped else _alpha_beta)(sec, w, spin)
+    n = max(48, int(np.max(np.abs(al)) * L / math.pi * 10) + 16)
     x, wq = _gauss(n)
     z = x[None, :] * L
     s, c = np.sin(al[:, None] * z), np.cos(al[:, None] * z)
@@ -115,8 +136,8 @@ def _shapes(sec: Section, w: np.ndarray, spin: float):
     P = lam[:, None] * (C0 * c - C1 * s) - de[:, None] * C2 * e1 + de[:, None] * C3 * e2
     dU = al[:, None] * (C0 * c - C1 * s) - be[:, None] * C2 * e1 + be[:, None] * C3 * e2
     dP = (-lam * al)[:, None] * (C0 * s + C1 * c) + (de * be)[:, None] * (C2 * e1 + C3 * e2)
-    mA = sec.rho_a * L * (U * U) @ wq
-    mI = sec.rho_i * L * (P * P) @ wq
+    mA = sec.rho_a * L * ((U * U) @ wq)
+    mI = sec.rho_i * L * ((P * P) @ wq)
     # strain energy directly: for the nutation root ω²m − 2sωm_I cancels to a few digits
     k = L * (sec.ei * dP * dP + sec.kga * (dU - P) ** 2) @ wq
     E = np.exp(-be * L)
@@ -144,10 +165,15 @@ def _first_elastic_estimate(sec: Section) -> float:
     return 1.0 / (1.0 / wb + 1.0 / ws)
 
 
-@lru_cache(maxsize=1024)
 def family_modes(sec: Section, spin: float, n_modes, w_hi) -> FamilyModes:
     """Roots of one family: the nutation root (spin > 0) plus the first ``n_modes`` elastic roots
-    (all below ``w_hi`` rad/s if n_modes is None), never above 0.999 of the cut-off."""
+    (all below ``w_hi`` rad/s if n_modes is None), never above 0.999 of the cut-off. Undamped
+    (the loss factor does not enter), cached."""
+    return _family_modes(replace(sec, loss_factor=0.0), float(spin), n_modes, w_hi)
+
+
+@lru_cache(maxsize=1024)
+def _family_modes(sec: Section, spin: float, n_modes, w_hi) -> FamilyModes:
     top = 0.999 * cutoff(sec, spin)
     if w_hi is not None:
         top = min(top, float(w_hi))
@@ -197,28 +223,6 @@ def family_modes(sec: Section, spin: float, n_modes, w_hi) -> FamilyModes:
 
 
 @lru_cache(maxsize=1024)
-def inertia_relief_flexibility(sec: Section):
-    """Regular part at ω → 0 of the Ω = 0 free–free planar receptance, undamped: (G0, G2), each
-    (4, 4), with R − (rigid-body poles) = G0 + ω² G2 + O(ω⁴). G0 is the static inertia-relief
-    flexibility (rigid-body motion removed, displacements mass-orthogonal to the rigid modes), m/N;
-    G2 = Σ_r φφᵀ/(k_r ω_r²) over all elastic modes, m s²/N. Taken from the closed-form receptance at
-    three low frequencies (a quadratic fit in ω², truncation error O((ω/ω_1)⁶) ~ 1e-10)."""
-    und = replace(sec, loss_factor=0.0)
-    w = 0.02 * min(_first_elastic_estimate(sec), cutoff(sec, 0.0)) * np.array([1.0, 2.0, 3.0])
-    H = _planar_exact(und, w, 0.0, 0.0).real
-    t = np.array([1.0, 0.0, 1.0, 0.0])
-    rho, mA, mI = _rigid_rotation(sec)
-    m = sec.rho_a * sec.length
-    Rreg = H + (np.outer(t, t) / m + np.outer(rho, rho) / (mA + mI))[None] / (w * w)[:, None, None]
-    x = w * w
-    V = np.stack([np.ones(3), x, x * x], -1)
-    coef = np.linalg.solve(V, Rreg.reshape(3, 16)).reshape(3, 4, 4)
-    G0, G2 = (0.5 * (c + c.T) for c in coef[:2])
-    G0.setflags(write=False), G2.setflags(write=False)
-    return G0, G2
-
-
-@lru_cache(maxsize=1024)
 def damped_poles(sec: Section, spin: float, n_modes) -> np.ndarray:
     """Complex poles p_r (rad/s) of one family with hysteretic damping: roots of det F(p) = 0 of
     the damped closed-form end matrices, by secant from the first-order estimate
@@ -249,6 +253,42 @@ def damped_poles(sec: Section, spin: float, n_modes) -> np.ndarray:
     out = np.where(good, x1, p)
     out.setflags(write=False)
     return out
+
+
+@lru_cache(maxsize=1024)
+def damped_modes(sec: Section, spin: float, n_modes):
+    """(p, φ, d) of one family with hysteretic damping: complex poles (``damped_poles``), complex
+    end values φ (m, 4) of the damped eigenfunctions and d = 2[p(m_A + m_I) − s m_I] (unconjugated
+    integrals). The residue of the family's planar receptance at p is φφᵀ/(d(p − ω)). At speed the
+    damped shapes differ from the undamped ones by O(γ × gyroscopic coupling), ~1e-5 relative,
+    which is what the near-rigid nutation term needs, since it cancels against the rigid pole."""
+    p = np.asarray(damped_poles(sec, spin, n_modes))
+    fam = family_modes(sec, spin, n_modes, None)
+    phi, d = fam.phi.astype(complex), fam.d.astype(complex)
+    if sec.loss_factor > 0 and p.size:
+        el = ~(fam.nutation & np.all(fam.phi == _rigid_rotation(sec)[0], axis=1))
+        if np.any(el):
+            ph, mA, mI, _ = _shapes(sec, p[el], spin, damped=True)
+            # same scaling as the undamped shape (for continuity); the residue is scale-free
+            scale = np.sum(fam.phi[el] * ph, axis=1) / np.sum(ph * ph, axis=1)
+            ph, mA, mI = ph * scale[:, None], mA * scale ** 2, mI * scale ** 2
+            phi[el], d[el] = ph, 2.0 * (p[el] * (mA + mI) - spin * mI)
+    for a in (p, phi, d):
+        a.setflags(write=False)
+    return p, phi, d
+
+
+def _damped_family_terms(sec, fam: FamilyModes, w, skip_nutation, spin, n_modes):
+    """Like _family_terms with the damped modes: shapes split into real and imaginary parts so
+    that _combine's product stays real."""
+    p, phi, d = damped_modes(sec, spin, n_modes)
+    sel = ~fam.nutation if skip_nutation else np.ones(fam.omega.size, bool)
+    p, phi, d = p[sel], phi[sel], d[sel]
+    inv = 1.0 / (d[:, None] * (p[:, None] ** 2 - (w * w)[None, :]))
+    S = (phi[:, :, None] * phi[:, None, :]).reshape(-1, 16)
+    gx, gy = p[:, None] * inv, (1j * w)[None, :] * inv
+    shapes = np.concatenate([S.real, S.imag])
+    return shapes, np.concatenate([gx, 1j * gx]), np.concatenate([gy, 1j * gy])
 
 
 def _family_terms(fam: FamilyModes, w, gamma, skip_nutation, poles=None):
@@ -282,22 +322,69 @@ def _combine(xx_terms, xy_terms, n):
     return out[:16].reshape(4, 4, n), out[16:].reshape(4, 4, n)
 
 
-def _residual_terms(sec: Section, n0: FamilyModes, w: np.ndarray, gamma: float):
-    """Omitted elastic modes, expanded to second order in ω/ω_r (modal stiffness k_r(1 + iγ)):
-    Σ_{r>N} φφᵀ [1/(k_r(1+iγ)) + ω²/(k_r ω_r² (1+iγ)²)], as (shapes (2, 16), g (2, n))."""
-    G0, G2 = (g.copy() for g in inertia_relief_flexibility(sec))
-    el = ~n0.nutation
-    if np.any(el):
-        G0 -= np.einsum("m,mi,mj->ij", 1.0 / n0.k[el], n0.phi[el], n0.phi[el])
-        G2 -= np.einsum("m,mi,mj->ij", 1.0 / (n0.k[el] * n0.omega[el] ** 2), n0.phi[el], n0.phi[el])
-    c = 1.0 + 1j * gamma
-    g = np.stack([np.full(w.size, 1.0 / c), (w * w) / (c * c)])
-    return np.stack([G0.ravel(), G2.ravel()]), g
+@lru_cache(maxsize=1024)
+def tail_coefficients(sec: Section, Omega: float, n_modes, w_hi):
+    """Low-frequency expansion of the omitted modes at spin Omega, undamped:
+    R_xx,tail = G0 + ω² G2 + …, R_xy,tail = iω (X1 + ω² X3 + …); each (4, 4).
+
+    The tail is what the closed-form receptance has beyond the retained modal sum (rigid-body
+    modes, nutation and the retained elastic modes, all undamped). It is analytic well past the
+    band (its nearest pole is the first omitted mode), so three low frequencies fix its first
+    Taylor coefficients (a quadratic fit in ω², truncation O((ω/ω_N+1)⁶)). G0 at Ω = 0 is the
+    inertia-relief static flexibility of the omitted modes."""
+    und = replace(sec, loss_factor=0.0)
+    # sample at 5 % of the nearest omitted pole: the first omitted elastic mode (about 1.2 × the
+    # highest retained one) or the second-spectrum cut-off, whichever is lower
+    n0 = family_modes(und, 0.0, n_modes, w_hi)
+    el = n0.omega[~n0.nutation]
+    w_next = 1.2 * float(el.max()) if el.size else _first_elastic_estimate(sec)
+    w_ref = min(w_next, cutoff(sec, -abs(Omega)))
+    w = 0.05 * w_ref * np.array([1.0, 2.0, 3.0])
+    fp = family_modes(und, abs(Omega), None, None) if Omega != 0 else None
+    if fp is not None and np.any(fp.nutation):  # keep clear of the (undamped) nutation pole
+        wn = float(fp.omega[fp.nutation][0])
+        while np.min(np.abs(w / wn - 1.0)) < 0.05:
+            w = 0.7 * w
+    Exx, Exy = _exact_planar(und, w, Omega)
+    Mxx, Mxy = _modal(und, w, Omega, n_modes, w_hi, residual=False)
+    txx, txy = (Exx - Mxx).real, ((Exy - Mxy) / (1j * w[None, None, :])).real
+    x = w * w
+    V = np.stack([np.ones(3), x, x * x], -1)
+    cxx = np.linalg.solve(V, txx.reshape(16, 3).T)
+    cxy = np.linalg.solve(V, txy.reshape(16, 3).T)
+    # reciprocity: the exact tail is symmetric; drop the fit's rounding asymmetry
+    out = tuple(0.5 * (c.reshape(4, 4) + c.reshape(4, 4).T) for c in (cxx[0], cxx[1], cxy[0], cxy[1]))
+    for o in out:
+        o.setflags(write=False)
+    return out
+
+
+def _exact_planar(sec, w, Omega):
+    from .batched import to_t
+    from .timoshenko import _exact_blocks
+
+    xx, xy = _exact_blocks(sec, w, Omega, 0.0)
+    return to_t(xx), to_t(xy)
+
+
+def _residual_terms(sec: Section, Omega: float, n_modes, w_hi, w: np.ndarray):
+    """Omitted modes with modal stiffness k_r(1 + iγ), to second order in ω/ω_r:
+    xx: G0/(1+iγ) + ω²G2/(1+iγ)², xy: iωX1/(1+iγ) + iω³X3/(1+iγ)²; as (shapes, g) pairs."""
+    G0, G2, X1, X3 = tail_coefficients(sec, float(Omega), n_modes, w_hi)
+    c = 1.0 + 1j * sec.loss_factor
+    w2 = w * w
+    gxx = np.stack([np.full(w.size, 1.0 / c), w2 / (c * c)])
+    gxy = np.stack([1j * w / c, 1j * w * w2 / (c * c)])
+    return ((np.stack([G0.ravel(), G2.ravel()]), gxx), (np.stack([X1.ravel(), X3.ravel()]), gxy))
 
 
 def modal_blocks(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi: float, residual: bool):
     """Planar (R_xx, R_xy), each (4, 4, n) (frequency last), of the modal sum at spin Omega (rad/s)
-    on w > 0 rad/s."""
+    on w > 0 rad/s; ``residual`` adds the omitted modes (``tail_coefficients``)."""
+    return _modal(sec, w, Omega, n_modes, w_hi, residual)
+
+
+def _modal(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi, residual: bool):
     gam = sec.loss_factor
     Oa = abs(float(Omega))
     sgn = -1.0 if Omega < 0 else 1.0
@@ -319,8 +406,12 @@ def modal_blocks(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi: float
         fp = family_modes(sec, Oa, N, None)
         fm = family_modes(sec, -Oa, N, None)
         rigid_nut = bool(np.any(fp.nutation)) and np.array_equal(fp.phi[fp.nutation][0], rho)
-        sp, gxp, gyp = _family_terms(fp, w, gam, rigid_nut, damped_poles(sec, Oa, N))
-        sm, gxm, gym = _family_terms(fm, w, gam, False, damped_poles(sec, -Oa, N))
+        if gam > 0:
+            sp, gxp, gyp = _damped_family_terms(sec, fp, w, rigid_nut, Oa, N)
+            sm, gxm, gym = _damped_family_terms(sec, fm, w, False, -Oa, N)
+        else:
+            sp, gxp, gyp = _family_terms(fp, w, gam, rigid_nut)
+            sm, gxm, gym = _family_terms(fm, w, gam, False)
         xx += [(sp, gxp), (sm, gxm)]
         xy += [(sp, sgn * gyp), (sm, -sgn * gym)]
         Gam = 2.0 * sec.rho_i * Oa * L
@@ -331,5 +422,6 @@ def modal_blocks(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi: float
         else:  # the rotational rigid-body pole at ω = 0 of a spinning segment is simple
             xy.append((rr, (sgn * 1j / (Gam * w))[None]))
     if residual:
-        xx.append(_residual_terms(sec, n0, w, gam))
+        rx, ry = _residual_terms(sec, Omega, n_modes, None if n_modes is not None else w_hi, w)
+        xx.append(rx), xy.append(ry)
     return _combine(xx, xy, w.size)

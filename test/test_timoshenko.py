@@ -1,0 +1,223 @@
+"""Spinning Timoshenko segment receptances against closed forms, the FEM model and each other."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.ndimage import maximum_filter1d
+
+from rotor_dynamics_ros.bearings import structural_modification
+from rotor_dynamics_ros.model import Material, Segment
+from rotor_dynamics_ros.timoshenko import natural_frequencies, segment_receptance
+
+STEEL = Material(density=7860.0, youngs_modulus=2.0e11, poisson_ratio=0.3, loss_factor=0.06)
+UNDAMPED = Material(density=7860.0, youngs_modulus=2.0e11, poisson_ratio=0.3, loss_factor=0.0)
+# Table 1 of the paper (spindle, holder, tool T1) and Table 4 (tool T2): (length, outer diameter), m
+PAPER_SEGMENTS = [(0.025, 0.065), (0.115, 0.100), (0.057, 0.120), (0.013, 0.110), (0.020, 0.100),
+                  (0.230, 0.090), (0.030, 0.070), (0.033, 0.060), (0.0575, 0.055), (0.0065, 0.050),
+                  (0.025, 0.070), (0.110, 0.055), (0.055, 0.022), (0.045, 0.018), (0.057, 0.012),
+                  (0.040, 0.010)]
+IN_PLANE = [(i, j) for i in range(8) for j in range(8) if (i % 4 < 2) == (j % 4 < 2)]
+CROSS = [(i, j) for i in range(8) for j in range(8) if (i % 4 < 2) != (j % 4 < 2)]
+
+
+def cowper(nu, m=0.0):  # notes/physics.md, independent of the code under test
+    return 6 * (1 + nu) * (1 + m * m) ** 2 / ((7 + 6 * nu) * (1 + m * m) ** 2 + (20 + 12 * nu) * m * m)
+
+
+def away_from_antiresonance(E, window=101, level=0.1):
+    """Mask of points where |E| is at least ``level`` of its local maximum (±window/2 samples)."""
+    mag = np.abs(E)
+    return (mag >= level * maximum_filter1d(mag, size=window, axis=0)) & (mag > 0)
+
+
+def relative_errors(A, E, window=101):
+    """Worst relative |H| error of the in-plane entries and of the cross-plane (gyroscopic) entries,
+    away from their anti-resonances (the cross terms pass through broad zeros: 25 % level)."""
+    def worst(pairs, level):
+        mask = away_from_antiresonance(E, window, level)
+        rel = np.where(mask, np.abs(np.abs(A) - np.abs(E)) / np.where(mask, np.abs(E), 1.0), 0.0)
+        return max(rel[:, i, j].max() for i, j in pairs)
+    return worst(IN_PLANE, 0.1), worst(CROSS, 0.25)
+
+
+@pytest.mark.parametrize("beta_l", [4.73004, 7.85320, 10.99561])
+def test_euler_bernoulli_free_free_limit(beta_l):
+    """Slender (L/D = 200), non-spinning: ω = (βL)²/L² √(EI/ρA)."""
+    L, D = 2.0, 0.01
+    A, I = math.pi * D * D / 4, math.pi * D ** 4 / 64
+    f_eb = (beta_l / L) ** 2 * math.sqrt(UNDAMPED.youngs_modulus * I / (UNDAMPED.density * A)) / (2 * math.pi)
+    fwd, bwd = natural_frequencies(Segment(L, D), UNDAMPED, 0.0, n_modes=3)
+    r = [4.73004, 7.85320, 10.99561].index(beta_l)
+    assert fwd[r] == pytest.approx(f_eb, rel=1e-3)
+    assert bwd[r] == pytest.approx(f_eb, rel=1e-3)
+    # the closed-form ("exact") receptance has its pole there: Re H changes sign across it
+    for method in ("exact", "analytical"):
+        H = segment_receptance(Segment(L, D), UNDAMPED, f_eb * np.array([0.998, 1.002]), 0.0, method=method)
+        assert np.sign(H[0, 0, 0].real) != np.sign(H[1, 0, 0].real), method
+
+
+def ss_closed_form(L, D, mat, speed_rpm, n, forward):
+    """Simply supported spinning Timoshenko shaft, mode n (notes/physics.md): roots ω > 0 of
+    (κGA k² − ρAω²)(EI k² + κGA − ρIω² ± 2ρIΩω) − (κGA k)² = 0, + forward. Returns the lower root, Hz."""
+    A, I = math.pi * D * D / 4, math.pi * D ** 4 / 64
+    E, rho, nu = mat.youngs_modulus, mat.density, mat.poisson_ratio
+    kGA = cowper(nu) * E / (2 * (1 + nu)) * A
+    Om = speed_rpm * math.pi / 30
+    k = n * math.pi / L
+    p1 = np.array([-rho * A, 0.0, kGA * k * k])  # (κGA k² − ρA ω²), highest power first
+    p2 = np.array([-rho * I, (2 if forward else -2) * rho * I * Om, E * I * k * k + kGA])
+    poly = np.polysub(np.polymul(p1, p2), [(kGA * k) ** 2])
+    roots = np.roots(poly)
+    roots = roots[(abs(roots.imag) < 1e-6 * abs(roots)) & (roots.real > 0)].real
+    return roots.min() / (2 * math.pi)
+
+
+@pytest.mark.parametrize("speed_rpm", [0.0, 20000.0, 40000.0])
+@pytest.mark.parametrize("method,eps", [("exact", 2e-6), ("analytical", 2e-3)])
+def test_simply_supported_spinning_shaft(speed_rpm, method, eps):
+    """Stiff translational supports at both ends of a free–free spinning segment give the simply
+    supported shaft: forward and backward whirl poles of the end rotation receptance."""
+    L, D = 0.3, 0.06
+    seg = Segment(L, D)
+    k_support = 1e16  # N/m: the support compliance shifts the poles by < 1e-7
+    for n in (1, 2, 3):
+        for forward in (True, False):
+            f0 = ss_closed_form(L, D, UNDAMPED, speed_rpm, n, forward)
+            f = f0 * np.array([1 - eps, 1 + eps, 1 - 20 * eps, 1 + 20 * eps])
+            alpha = segment_receptance(seg, UNDAMPED, f, speed_rpm, method=method)
+            Dk = np.diag([k_support, k_support, k_support, k_support])
+            R = structural_modification(alpha, [0, 2, 4, 6], Dk)
+            # whirl receptance of the end rotation to a moment turning with (+) or against (−) the spin
+            Hw = R[:, 1, 1] + (1j if forward else -1j) * R[:, 1, 3]
+            assert np.all(np.abs(Hw.imag) < 1e-6 * np.abs(Hw)), "undamped whirl receptance is real"
+            h = Hw.real
+            assert np.sign(h[0]) != np.sign(h[1]), (n, forward, f0)
+            assert min(abs(h[0]), abs(h[1])) > 3 * max(abs(h[2]), abs(h[3])), (n, forward, f0)
+
+
+def test_forward_whirl_rises_with_speed():
+    fwd0, bwd0 = natural_frequencies(Segment(0.23, 0.09), STEEL, 0.0, n_modes=2)
+    fwd, bwd = natural_frequencies(Segment(0.23, 0.09), STEEL, 40000.0, n_modes=2)
+    assert np.all(fwd > fwd0) and np.all(bwd < bwd0)
+    fwd_r, bwd_r = natural_frequencies(Segment(0.23, 0.09), STEEL, -40000.0, n_modes=2)
+    np.testing.assert_allclose(fwd_r, fwd, rtol=1e-12)  # "forward" follows the spin direction
+    np.testing.assert_allclose(bwd_r, bwd, rtol=1e-12)
+
+
+@pytest.mark.parametrize("speed_rpm", [0.0, 40000.0])
+def test_analytical_matches_exact_on_paper_segments(speed_rpm):
+    """Modal sum vs closed-form dynamic stiffness, 0–4500 Hz: |H| within 0.5 % away from
+    anti-resonances; the cross-plane (gyroscopic) terms, which the residual carries only to
+    first order in ω, within 1 %."""
+    f = np.arange(0.0, 4500.01, 2.0)
+    worst = []
+    for L, D in PAPER_SEGMENTS:
+        seg = Segment(L, D)
+        E = segment_receptance(seg, STEEL, f, speed_rpm, method="exact")[1:]
+        A = segment_receptance(seg, STEEL, f, speed_rpm, method="analytical")[1:]
+        worst.append((relative_errors(A, E, window=51), (L, D)))
+    for (in_plane, cross), seg in worst:
+        assert in_plane < 5e-3, seg
+        assert cross < 1e-2, seg
+
+
+def test_receptance_is_nan_at_zero_frequency_and_finite_elsewhere():
+    H = segment_receptance(Segment(0.1, 0.05), STEEL, [0.0, 1.0], 1000.0)
+    assert np.all(np.isnan(H[0])) and np.all(np.isfinite(H[1]))
+
+
+def test_reversing_spin_reverses_cross_plane_terms():
+    f = np.linspace(10.0, 4500.0, 200)
+    seg = Segment(0.115, 0.1)
+    for method in ("exact", "analytical"):
+        P = segment_receptance(seg, STEEL, f, 30000.0, method=method)
+        M = segment_receptance(seg, STEEL, f, -30000.0, method=method)
+        for i, j in CROSS:
+            np.testing.assert_allclose(M[:, i, j], -P[:, i, j], rtol=1e-9, atol=1e-20)
+        for i, j in IN_PLANE:
+            np.testing.assert_allclose(M[:, i, j], P[:, i, j], rtol=1e-9, atol=1e-20)
+        Z = segment_receptance(seg, STEEL, f, 0.0, method=method)
+        assert np.all(Z[:, [i for i, _ in CROSS], [j for _, j in CROSS]] == 0)
+
+
+def test_reciprocity_in_plane():
+    """Maxwell–Betti: the in-plane blocks are symmetric (the gyroscopic part is skew across planes)."""
+    f = np.linspace(10.0, 4500.0, 100)
+    for method in ("exact", "analytical"):
+        H = segment_receptance(Segment(0.23, 0.09), STEEL, f, 40000.0, method=method)
+        for i, j in IN_PLANE:
+            np.testing.assert_allclose(H[:, i, j], H[:, j, i], rtol=1e-8, atol=1e-18)
+        for i, j in CROSS:
+            np.testing.assert_allclose(H[:, i, j], -H[:, j, i], rtol=1e-8, atol=1e-18)
+
+
+@pytest.mark.parametrize("method", ["exact", "analytical"])
+def test_cantilever_static_compliance_by_hand(method):
+    """13 mm × 110 mm, clamped at end 1 by very stiff supports on all four DOFs: at low frequency the
+    tip compliance is the Timoshenko cantilever's, [[L³/3EI + L/κGA, L²/2EI], [L²/2EI, L/EI]].
+    No elastic mode lies below the second-spectrum cut-off, so for the modal sum this is all
+    residual; without it the elastic flexibility is missing."""
+    L, D = 0.013, 0.110
+    seg = Segment(L, D)
+    E, nu = UNDAMPED.youngs_modulus, UNDAMPED.poisson_ratio
+    A, I = math.pi * D * D / 4, math.pi * D ** 4 / 64
+    kGA = cowper(nu) * E / (2 * (1 + nu)) * A
+    hand = np.array([[L ** 3 / (3 * E * I) + L / kGA, L * L / (2 * E * I)],
+                     [L * L / (2 * E * I), L / (E * I)]])
+    clamp = np.diag([1e20, 1e20, 1e20, 1e20])
+    alpha = segment_receptance(seg, UNDAMPED, [20.0], 0.0, method=method)  # (20 Hz/50 kHz)² ≈ 0
+    R = structural_modification(alpha, [0, 1, 2, 3], clamp)[0]
+    np.testing.assert_allclose(R[np.ix_([4, 5], [4, 5])].real, hand, rtol=1e-4)
+    np.testing.assert_allclose(R[np.ix_([6, 7], [6, 7])].real, hand * [[1, -1], [-1, 1]], rtol=1e-4)
+    if method == "analytical":
+        bare = segment_receptance(seg, UNDAMPED, [20.0], 0.0, method=method, residual=False)
+        Rb = structural_modification(bare, [0, 1, 2, 3], clamp)[0]
+        assert abs(Rb[4, 4]) < 0.1 * hand[0, 0]
+
+
+def test_truncation_converges_with_modes():
+    """Without residual, the error of the end rotation receptance falls as modes are added."""
+    seg = Segment(0.4, 0.02)
+    f = np.arange(50.0, 4500.0, 50.0)
+    E = segment_receptance(seg, STEEL, f, 10000.0, method="exact")
+    errs = []
+    for n in (2, 4, 8, 16):
+        A = segment_receptance(seg, STEEL, f, 10000.0, method="analytical", n_modes=n, residual=False)
+        errs.append(np.median(np.abs(A[:, 1, 1] - E[:, 1, 1]) / np.abs(E[:, 1, 1])))
+    assert all(b < a for a, b in zip(errs, errs[1:])), errs
+    A = segment_receptance(seg, STEEL, f, 10000.0, method="analytical", n_modes=8)
+    assert np.median(np.abs(A[:, 1, 1] - E[:, 1, 1]) / np.abs(E[:, 1, 1])) < 0.1 * errs[2]
+
+
+@pytest.mark.parametrize("speed_rpm", [0.0, 40000.0])
+@pytest.mark.parametrize("dims", [(0.23, 0.09), (0.057, 0.12), (0.045, 0.018)])
+def test_against_fem_segment(speed_rpm, dims):
+    """Nelson's rotating Timoshenko FEM (fem.py, 40 elements) is an independent reference."""
+    fem = pytest.importorskip("rotor_dynamics_ros.fem")
+    seg = Segment(*dims)
+    f = np.arange(10.0, 4500.0, 10.0)  # the FEM loses digits to the rigid-body modes below ~1 Hz
+    B = fem.fem_segment_receptance(seg, STEEL, f, speed_rpm, n_elements=40)
+    for method in ("exact", "analytical"):
+        A = segment_receptance(seg, STEEL, f, speed_rpm, method=method)
+        in_plane, cross = relative_errors(A, B, window=21)
+        assert in_plane < 5e-3, method
+        assert cross < 1e-2, method
+
+
+@pytest.mark.parametrize("kwargs,field", [
+    (dict(frequency_hz=[[1.0]]), "frequency_hz"), (dict(frequency_hz=[-1.0]), "frequency_hz"),
+    (dict(frequency_hz=[np.nan]), "frequency_hz"), (dict(speed_rpm=float("inf")), "speed_rpm"),
+    (dict(method="ansys"), "method"), (dict(n_modes=-1), "n_modes"),
+])
+def test_bad_input_names_the_field(kwargs, field):
+    args = dict(segment=Segment(0.1, 0.05), material=STEEL, frequency_hz=[10.0], speed_rpm=0.0)
+    args.update(kwargs)
+    with pytest.raises(ValueError, match=field):
+        segment_receptance(**args)
+
+
+def test_segment_without_material_is_an_error():
+    with pytest.raises(ValueError, match="material"):
+        segment_receptance(Segment(0.1, 0.05), None, [10.0], 0.0)
