@@ -55,30 +55,45 @@ def frf_payload() -> bytes:
     return serialize_message(msg)
 
 
+def _call_stats(calls: list) -> dict:
+    calls = sorted(calls)
+    return {"call_median_us": 1e6 * calls[len(calls) // 2], "call_p99_us": 1e6 * calls[int(0.99 * (len(calls) - 1))],
+            "call_max_us": 1e6 * calls[-1]}
+
+
 def time_recorder(directory, type_name, payload: bytes, n: int) -> dict:
+    """End-to-end throughput (write of n messages until the file is closed) and the time one
+    write() call keeps the caller (the node's callback) busy."""
     rec = SessionRecorder(directory, "bench", max_file_mb=0, config=CONFIG)
     rec.add_channel("/t", type_name, None)
     rec.start()
+    calls = []
     t = time.perf_counter()
     for i in range(n):
+        t1 = time.perf_counter()
         rec.write("/t", payload, i)
+        calls.append(time.perf_counter() - t1)
     rec.close()
     dt = time.perf_counter() - t
     return {"seconds": dt, "messages_per_s": n / dt, "mb_per_s": n * len(payload) / dt / 1e6,
-            "file_mb": os.path.getsize(rec.path) / 1e6}
+            "file_mb": os.path.getsize(rec.path) / 1e6, "written": rec.messages_written, **_call_stats(calls)}
 
 
 def time_bare_writer(path, payload: bytes, n: int) -> dict:
+    """The mcap Writer called directly, in the caller's thread (what a synchronous recorder costs)."""
+    calls = []
     t = time.perf_counter()
     with open(path, "wb") as f:
         w = Writer(f, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
         w.start(profile="ros2")
         cid = w.register_channel("/t", "cdr", w.register_schema("x", "ros2msg", b""))
         for i in range(n):
+            t1 = time.perf_counter()
             w.add_message(cid, i, payload, i)
+            calls.append(time.perf_counter() - t1)
         w.finish()
     dt = time.perf_counter() - t
-    return {"seconds": dt, "messages_per_s": n / dt, "mb_per_s": n * len(payload) / dt / 1e6}
+    return {"seconds": dt, "messages_per_s": n / dt, "mb_per_s": n * len(payload) / dt / 1e6, **_call_stats(calls)}
 
 
 KILL_SCRIPT = textwrap.dedent("""
@@ -181,7 +196,11 @@ def main(argv=None) -> int:
             result[f"record_{label.split()[0]}"] = {"messages": n, "bytes_each": len(payload), "recorder": ours,
                                                     "bare_writer": bare, "time_ratio_recorder_over_bare": ratio}
             rows.append((f"record {label} ({len(payload)} B)", f"{ours['messages_per_s']:,.0f} msg/s",
-                         f"{ours['mb_per_s']:.0f} MB/s", f"x{ratio:.2f} of bare mcap Writer"))
+                         f"{ours['mb_per_s']:.0f} MB/s", f"x{ratio:.2f} of bare mcap Writer time"))
+            rows.append((f"  caller time per write(), {label}",
+                         f"median {ours['call_median_us']:.1f} us", f"p99 {ours['call_p99_us']:.0f} us",
+                         f"bare add_message: median {bare['call_median_us']:.1f} us, p99 {bare['call_p99_us']:.0f} us, "
+                         f"max {bare['call_max_us']:.0f} us"))
         # the kill lands at different phases of the 1 s flush period
         kills = [kill9_loss(tmp / f"kill{i}", 1.5 + phase) for i, phase in enumerate((0.1, 0.5, 0.95))]
         result["kill9"] = kills
