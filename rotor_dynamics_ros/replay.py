@@ -279,6 +279,7 @@ class VerifyReport:
         self.outputs = 0
         self.messages = 0
         self.seconds = 0.0
+        self.compute_seconds = 0.0  # of which in Pipeline (recomputing the outputs)
 
     def add(self, topic, field, worst, scale, ok, where) -> None:
         row = self.rows.setdefault((topic, field), [0, 0.0, 0.0, 0, ""])
@@ -297,7 +298,8 @@ class VerifyReport:
         lines = [f"verify: {self.messages} messages ({self.inputs['spindle_speed']} spindle_speed, "
                  f"{self.inputs['tool_change']} tool_change with {self.inputs['custom_tools']} custom tools, "
                  f"{self.inputs['rejected']} rejected inputs; {self.outputs} outputs recomputed) in "
-                 f"{self.seconds:.2f} s ({self.messages / max(self.seconds, 1e-9):.0f} messages/s)",
+                 f"{self.seconds:.2f} s ({self.messages / max(self.seconds, 1e-9):.0f} messages/s; "
+                 f"{self.compute_seconds:.2f} s of it recomputing)",
                  f"{'topic':<18} {'field':<21} {'failed':>11} {'max |diff|':>10} {'max rel':>8} "
                  f"{'rtol':>6}  status  first failure"]
         for (topic, field), (n, worst, rel, bad, where) in sorted(self.rows.items()):
@@ -381,7 +383,9 @@ def verify(path, *, model_path=None, rtol: float = 1e-6, progress: bool = True) 
                      + (f" at {speed:g} rpm" if isinstance(speed, float) else ""))
             try:
                 tool = custom.get(msg.tool_id) or pipeline.resolve_tool(msg.tool_id)
+                t_compute = time.perf_counter()
                 expected = _recompute(pipeline, results, tool, msg, type_name, conversions)
+                report.compute_seconds += time.perf_counter() - t_compute
             except ValueError as exc:
                 report.add(channel.topic, "(recompute)", float("inf"), 0.0, False, f"{where}: {exc}")
                 continue
