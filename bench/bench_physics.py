@@ -15,6 +15,7 @@ import platform
 import statistics
 import sys
 import time
+from dataclasses import replace
 
 import numpy as np
 
@@ -24,7 +25,7 @@ sys.path.insert(0, os.path.dirname(HERE))
 from rotor_dynamics_ros import __version__  # noqa: E402
 from rotor_dynamics_ros.assembly import Assembly  # noqa: E402
 from rotor_dynamics_ros.fem import DEFAULT_MAX_ELEMENT_LENGTH, fem_tool_tip_frf, model_fem_system  # noqa: E402
-from rotor_dynamics_ros.model import Model, Segment, load_model  # noqa: E402
+from rotor_dynamics_ros.model import Model, Segment, Tool, load_model  # noqa: E402
 
 SPEED = 40000.0
 
@@ -37,6 +38,15 @@ def _time(fn, repeat):
         fn()
         times.append(time.perf_counter() - t0)
     return statistics.median(times), min(times)
+
+
+_fresh = iter(range(1, 10**9))
+
+
+def _new_speed() -> float:
+    """A speed not seen before in this process (SPEED + k rpm). The analytical side caches per-section
+    eigenvalues at module level, so a cold FRF needs a new speed, not just a new Assembly."""
+    return SPEED + next(_fresh)
 
 
 def _grid(n):
@@ -61,10 +71,10 @@ def main(argv=None) -> int:
     f = _grid(9001)
     rows, result = [], {"speed_rpm": SPEED, "n_frequencies": f.size, "tool": "T1"}
 
-    # --- full assembly FRF, cold (a fresh Assembly: spindle + bearings + holder + tool) -----------
+    # --- full assembly FRF, cold (a fresh Assembly at a new speed: spindle + bearings + holder + tool)
     # Ratios and targets use the best of the repeats: other load on the machine only adds time.
     for method in ("analytical", "exact"):
-        med, best = _time(lambda: Assembly(model).tool_tip_frf("T1", SPEED, f, method=method), rep)
+        med, best = _time(lambda: Assembly(model).tool_tip_frf("T1", _new_speed(), f, method=method), rep)
         result[f"full_{method}_s"] = best
         result[f"full_{method}_median_s"] = med
         rows.append((f"full assembly FRF, {method}", f.size, med, best))
@@ -81,19 +91,28 @@ def main(argv=None) -> int:
     # --- tool swap at a cached speed ------------------------------------------------------------
     asm = Assembly(model)
     asm.tool_tip_frf("T1", SPEED, f)  # builds and caches the spindle side at this speed and grid
-    tools = iter(["T2", "T1"] * (5 * rep))
-    med, best = _time(lambda: asm.tool_tip_frf(next(tools), SPEED, f), 5 * rep)
+    # A tool never seen before (T2 with its shank 1 µm longer each time): its segment receptances are
+    # really computed, as after a real tool change; then swaps between two known tools.
+    t2 = model.tool("T2")
+    fresh_tools = (Tool(f"T2_{k}", t2.flutes, t2.diameter,
+                        (replace(t2.segments[0], length=t2.segments[0].length + 1e-6 * k), *t2.segments[1:]))
+                   for k in range(1, 10**6))
+    med, best = _time(lambda: asm.tool_tip_frf(next(fresh_tools), SPEED, f), 5 * rep)
     result["tool_swap_s"] = best
     result["tool_swap_median_s"] = med
+    rows.append(("tool swap at a cached speed, new tool, analytical", f.size, med, best))
+    tools = iter(["T2", "T1"] * (5 * rep))
+    med, best = _time(lambda: asm.tool_tip_frf(next(tools), SPEED, f), 5 * rep)
+    result["tool_swap_known_tool_s"] = best
     result["assembly_stats"] = dict(asm.stats)
-    rows.append(("tool swap at a cached speed, analytical", f.size, med, best))
+    rows.append(("tool swap at a cached speed, known tools, analytical", f.size, med, best))
 
     # --- scaling with the number of frequencies -----------------------------------------------
     result["scaling_frequencies"] = []
     for n in (1001, 3001, 9001, 27001):
         g = _grid(n)
-        _, a = _time(lambda: Assembly(model).tool_tip_frf("T1", SPEED, g), rep)
-        _, e = _time(lambda: Assembly(model).tool_tip_frf("T1", SPEED, g, method="exact"), rep)
+        _, a = _time(lambda: Assembly(model).tool_tip_frf("T1", _new_speed(), g), rep)
+        _, e = _time(lambda: Assembly(model).tool_tip_frf("T1", _new_speed(), g, method="exact"), rep)
         fe = None
         if n <= 9001:
             _, fe = _time(lambda: fem_tool_tip_frf(model, "T1", SPEED, g), 1)
@@ -110,8 +129,8 @@ def main(argv=None) -> int:
         m = _split(model, parts)
         n_seg = len(m.spindle_segments) + len(m.holder_segments) + len(m.tool("T1").segments)
         r = rep if parts <= 2 else 1
-        _, a = _time(lambda: Assembly(m).tool_tip_frf("T1", SPEED, g), r)
-        _, e = _time(lambda: Assembly(m).tool_tip_frf("T1", SPEED, g, method="exact"), r)
+        _, a = _time(lambda: Assembly(m).tool_tip_frf("T1", _new_speed(), g), r)
+        _, e = _time(lambda: Assembly(m).tool_tip_frf("T1", _new_speed(), g, method="exact"), r)
         result["scaling_segments"].append({"segments": n_seg, "analytical_s": a, "exact_s": e})
         rows.append((f"  scaling with segments ({n_seg}): analytical", g.size, None, a))
         rows.append((f"  scaling with segments ({n_seg}): exact", g.size, None, e))
@@ -130,9 +149,9 @@ def main(argv=None) -> int:
 
     print(f"physics benchmark: default model, tool T1, {SPEED:g} rpm (median and best of repeats, s; "
           f"scaling rows: best)")
-    print(f"{'case':<52} {'n_freq':>7} {'median_s':>10} {'best_s':>10}")
+    print(f"{'case':<56} {'n_freq':>7} {'median_s':>10} {'best_s':>10}")
     for name, n, a, b in rows:
-        print(f"{name:<52} {n:>7} {'' if a is None else f'{a:.4f}':>10} {b:>10.4f}")
+        print(f"{name:<56} {n:>7} {'' if a is None else f'{a:.4f}':>10} {b:>10.4f}")
     print(f"fem / analytical = {result['fem_over_analytical']:.1f}x, fem / exact = {result['fem_over_exact']:.1f}x "
           f"(same grid, same run); paper: 102 s full, 21 s tool swap, ANSYS 1500 s")
     for k, ok in targets.items():
