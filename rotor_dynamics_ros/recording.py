@@ -243,28 +243,34 @@ class SessionRecorder:
                 item = ()
             if item is None:
                 return
-            if len(item) == 4:
-                self._add(*item)
-            elif item:
-                command, arg, done = item
-                try:
-                    if command == "start" and self._writer is None:
+            try:
+                self._handle(item)
+                now = time.monotonic()
+                if now >= next_tick:
+                    next_tick = now + self._flush_period_s
+                    self._flush()
+                    if self._writer is None and self._wanted and self._error and now >= next_retry:
                         self._open()
-                    elif command == "stop":
-                        self._finish()
-                    elif command == "flush":
-                        self._flush()
-                    elif command == "channel" and self._writer is not None:
-                        self._guard(self._register, arg)
-                finally:
-                    done.set()
-            now = time.monotonic()
-            if now >= next_tick:
-                next_tick = now + self._flush_period_s
-                self._flush()
-                if self._writer is None and self._wanted and self._error and now >= next_retry:
+                        next_retry = now + self._retry_period_s
+            except Exception as exc:  # anything unexpected: report it like an I/O error, keep the thread
+                self._fail(exc, self.path)
+
+    def _handle(self, item) -> None:
+        if len(item) == 4:
+            self._add(*item)
+        elif item:
+            command, arg, done = item
+            try:
+                if command == "start" and self._writer is None:
                     self._open()
-                    next_retry = now + self._retry_period_s
+                elif command == "stop":
+                    self._finish()
+                elif command == "flush":
+                    self._flush()
+                elif command == "channel" and self._writer is not None:
+                    self._guard(self._register, arg)
+            finally:
+                done.set()
 
     def _add(self, channel: _Channel, data: bytes, log_time_ns: int, publish_ns: int) -> None:
         with self._counter_lock:
