@@ -1,0 +1,95 @@
+"""Receptance coupling (eqs. 64–72): identities and an independent FEM reference for joints."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from rotor_dynamics_ros.coupling import (couple_flexible, couple_rigid, joint_dynamic_stiffness,
+                                         tip_receptance)
+from rotor_dynamics_ros.model import Joint, Material, Segment
+from rotor_dynamics_ros.timoshenko import segment_receptance
+
+STEEL = Material(density=7860.0, youngs_modulus=2.0e11, poisson_ratio=0.3, loss_factor=0.06)
+F = np.arange(5.0, 4500.0, 15.0)
+
+
+@pytest.mark.parametrize("speed_rpm", [0.0, 30000.0])
+def test_two_halves_equal_the_whole_beam(speed_rpm):
+    whole = segment_receptance(Segment(0.23, 0.09), STEEL, F, speed_rpm, method="exact")
+    half = Segment(0.115, 0.09)
+    for method, tol in (("exact", 1e-8), ("analytical", 2e-3)):
+        h = segment_receptance(half, STEEL, F, speed_rpm, method=method)
+        C = couple_rigid(h, h)
+        scale = np.abs(whole).max(axis=(1, 2), keepdims=True)
+        assert np.max(np.abs(C - whole) / scale) < tol, method
+
+
+def test_unequal_pieces_in_either_order_match_the_fem_stepped_shaft():
+    """A stepped shaft (two diameters) vs Nelson's FEM of the same shaft."""
+    fem = pytest.importorskip("rotor_dynamics_ros.fem")
+    a, b = Segment(0.1, 0.05), Segment(0.06, 0.03)
+    A = segment_receptance(a, STEEL, F, 20000.0, method="exact")
+    B = segment_receptance(b, STEEL, F, 20000.0, method="exact")
+    C = couple_rigid(A, B)
+    system = fem.fem_system([(a, STEEL), (b, STEEL)], speed_rpm=20000.0, max_element_length=0.002)
+    end = system.n_dof - 4
+    R = system.receptance(F, np.r_[0:4, end:end + 4])
+    for i, j in [(0, 0), (1, 1), (4, 4), (5, 5), (0, 4), (1, 5), (0, 6), (1, 3)]:
+        rel = np.abs(C[:, i, j] - R[:, i, j]) / np.abs(R[:, [i, j]][:, :, [i, j]]).max(axis=(1, 2))
+        assert rel.max() < 2e-3, (i, j)
+
+
+def test_flexible_joint_matches_fem_joint():
+    fem = pytest.importorskip("rotor_dynamics_ros.fem")
+    a, b = Segment(0.08, 0.04), Segment(0.05, 0.02)
+    joint = Joint(translational_stiffness=2e8, rotational_stiffness=3e5,
+                  translational_damping=50.0, rotational_damping=0.2)
+    A = segment_receptance(a, STEEL, F, 10000.0, method="exact")
+    B = segment_receptance(b, STEEL, F, 10000.0, method="exact")
+    C = couple_flexible(A, B, joint_dynamic_stiffness(joint, F))
+    system = fem.fem_system([(a, STEEL), (b, STEEL)], joints={1: joint}, speed_rpm=10000.0,
+                            max_element_length=0.002)
+    end = system.n_dof - 4
+    R = system.receptance(F, np.r_[0:4, end:end + 4])
+    for i, j in [(0, 0), (4, 4), (5, 5), (0, 4), (4, 6)]:
+        rel = np.abs(C[:, i, j] - R[:, i, j]) / np.abs(R[:, [i, j]][:, :, [i, j]]).max(axis=(1, 2))
+        assert rel.max() < 2e-3, (i, j)
+    # a very stiff joint is a rigid one
+    stiff = Joint(translational_stiffness=1e16, rotational_stiffness=1e14)
+    np.testing.assert_allclose(couple_flexible(A, B, joint_dynamic_stiffness(stiff, F)),
+                               couple_rigid(A, B), rtol=1e-5, atol=1e-14)
+
+
+def test_tip_receptance_is_the_free_end_block_of_the_coupled_structure():
+    A = segment_receptance(Segment(0.2, 0.06), STEEL, F, 15000.0)
+    B = segment_receptance(Segment(0.1, 0.02), STEEL, F, 15000.0)
+    np.testing.assert_allclose(tip_receptance(A[:, 4:, 4:], B), couple_rigid(A, B)[:, 4:, 4:],
+                               rtol=1e-9, atol=1e-18)
+    joint = Joint(translational_stiffness=1e8, rotational_stiffness=1e5, translational_damping=10.0)
+    K = joint_dynamic_stiffness(joint, F)
+    np.testing.assert_allclose(tip_receptance(A[:, 4:, 4:], B, joint, frequency_hz=F),
+                               couple_flexible(A, B, K)[:, 4:, 4:], rtol=1e-9, atol=1e-18)
+
+
+def test_joint_dynamic_stiffness_values():
+    j = Joint(translational_stiffness=1e8, rotational_stiffness=2e5, translational_damping=3.0,
+              rotational_damping=0.5)
+    K = joint_dynamic_stiffness(j, [0.0, 100.0])
+    w = 2 * np.pi * 100.0
+    assert K[1, 0, 0] == K[1, 2, 2] == 1e8 + 1j * w * 3.0
+    assert K[1, 1, 1] == K[1, 3, 3] == 2e5 + 1j * w * 0.5
+    assert K[0, 0, 0] == 1e8 and K[0, 0, 1] == 0
+
+
+def test_bad_shapes_name_the_argument():
+    A = np.zeros((3, 8, 8), complex)
+    with pytest.raises(ValueError, match="B"):
+        couple_rigid(A, np.zeros((3, 4, 4)))
+    with pytest.raises(ValueError, match="B: has 2 frequencies"):
+        couple_rigid(A, np.zeros((2, 8, 8)))
+    with pytest.raises(ValueError, match="R_base_free_end"):
+        tip_receptance(np.zeros((3, 8, 8)), A)
+    with pytest.raises(ValueError, match="frequency_hz"):
+        tip_receptance(np.zeros((3, 4, 4)), A, Joint(1e8, 1e5))
+    with pytest.raises(ValueError, match="joint_dynamic_stiffness"):
+        couple_flexible(A, A, np.zeros((5, 4, 4)))
