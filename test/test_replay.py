@@ -377,3 +377,42 @@ def test_replay_publish_into_a_live_node_reproduces_the_recorded_outputs(node_se
                       "best_speed_depth_m"):
             assert getattr(rec, field) == pytest.approx(getattr(ref, field), rel=1e-9), field
     assert (cnc.recs[-1].tool_id, cnc.recs[-1].spindle_speed_rpm) == (final.tool_id, final.spindle_speed_rpm)
+
+
+def replay_executable() -> Path:
+    """<prefix>/lib/rotor_dynamics_ros/replay via the ament index, as `ros2 run` resolves it."""
+    import sys
+
+    from ament_index_python.packages import get_package_prefix
+
+    os.environ.setdefault("AMENT_PREFIX_PATH", sys.prefix)  # what sourcing the install would set
+    exe = Path(get_package_prefix("rotor_dynamics_ros")) / "lib" / "rotor_dynamics_ros" / "replay"
+    if not exe.exists():
+        pytest.skip(f"{exe} missing: run `make setup`")
+    return exe
+
+
+def test_replay_executable_publishes_to_another_process(tmp_path, ros_context):
+    import subprocess
+
+    from rclpy.executors import SingleThreadedExecutor
+
+    path = input_session(tmp_path)
+    listener = Listener(ros_context, "/spindle_speed")
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(listener.node)
+    proc = subprocess.Popen([str(replay_executable()), path, "--rate", "4", "--wait", "10"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline and (proc.poll() is None or len(listener.speeds) < 20):
+            ex.spin_once(timeout_sec=0.02)
+        out, err = proc.communicate(timeout=30)
+    finally:
+        ex.shutdown()
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, err
+    assert f"replay: published 22 messages from {path}" in out
+    assert "replay" in err and "22/22 messages" in err  # the progress line's final state
+    assert listener.speeds == SPEEDS and [t.tool_id for t in listener.tools] == ["T1", "T2"]
