@@ -109,8 +109,7 @@ def test_forward_whirl_rises_with_speed():
 @pytest.mark.parametrize("speed_rpm", [0.0, 40000.0])
 def test_analytical_matches_exact_on_paper_segments(speed_rpm):
     """Modal sum vs closed-form dynamic stiffness, 0–4500 Hz: |H| within 0.5 % away from
-    anti-resonances; the cross-plane (gyroscopic) terms, which the residual carries only to
-    first order in ω, within 1 %."""
+    anti-resonances, in-plane and cross-plane (gyroscopic) entries alike."""
     f = np.arange(0.0, 4500.01, 2.0)
     worst = []
     for L, D in PAPER_SEGMENTS:
@@ -120,7 +119,7 @@ def test_analytical_matches_exact_on_paper_segments(speed_rpm):
         worst.append((relative_errors(A, E, window=51), (L, D)))
     for (in_plane, cross), seg in worst:
         assert in_plane < 5e-3, seg
-        assert cross < 1e-2, seg
+        assert cross < 5e-3, seg
 
 
 def test_receptance_is_nan_at_zero_frequency_and_finite_elsewhere():
@@ -203,7 +202,7 @@ def test_against_fem_segment(speed_rpm, dims):
         A = segment_receptance(seg, STEEL, f, speed_rpm, method=method)
         in_plane, cross = relative_errors(A, B, window=21)
         assert in_plane < 5e-3, method
-        assert cross < 1e-2, method
+        assert cross < 5e-3, method
 
 
 @pytest.mark.parametrize("kwargs,field", [

@@ -1,0 +1,181 @@
+"""Assembly: static compliance by hand, identities, FEM agreement, cache behaviour, bad input."""
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from rotor_dynamics_ros.assembly import Assembly, ToolTipFrf
+from rotor_dynamics_ros.model import (DEFAULT_MODEL_PATH, Bearing, Joint, Material, Model, ModelError,
+                                      Segment, Tool, load_model)
+
+STEEL = Material(density=7860.0, youngs_modulus=2.0e11, poisson_ratio=0.3, loss_factor=0.06)
+GRID = np.arange(0.0, 4500.01, 5.0)
+
+
+def cowper(nu):
+    return 6 * (1 + nu) / (7 + 6 * nu)
+
+
+def simple_model(kx=5.5e7, ky=7.5e7, kxy=0.0, bearing_positions=(0.0, 0.3), **kw):
+    """A 0.3 m × 60 mm shaft on two bearings, no holder, a 0.1 m × 20 mm tool overhanging."""
+    bearings = tuple(Bearing(name=f"b{i}", position=z, kx=kx, ky=ky, kxy=kxy)
+                     for i, z in enumerate(bearing_positions))
+    tool = Tool(id="T", flutes=2, diameter=0.02, segments=(Segment(0.1, 0.02),))
+    return Model(name="simple", material=STEEL, spindle_segments=(Segment(0.3, 0.06),),
+                 bearings=bearings, holder_segments=(), tools=(tool,), **kw)
+
+
+def test_static_tip_compliance_by_hand():
+    """Overhanging Timoshenko beam on two springs, tip force F: spring, bending and shear parts,
+    δ/F = [(a+b)² + b²]/(a² k) + b²a/(3EI₁) + b³/(3EI₂) + b²/(a κGA₁) + b/(κGA₂)."""
+    model = simple_model()
+    a, b = 0.3, 0.1
+    E, G = STEEL.youngs_modulus, STEEL.youngs_modulus / (2 * (1 + STEEL.poisson_ratio))
+    I1, I2 = math.pi * 0.06 ** 4 / 64, math.pi * 0.02 ** 4 / 64
+    A1, A2 = math.pi * 0.06 ** 2 / 4, math.pi * 0.02 ** 2 / 4
+    k_s = cowper(STEEL.poisson_ratio)
+    c = 1 + 1j * STEEL.loss_factor  # hysteretic damping acts at 0 Hz too
+    elastic = (b * b * a / (3 * E * I1) + b ** 3 / (3 * E * I2) + b * b / (a * k_s * G * A1)
+               + b / (k_s * G * A2)) / c
+    for i, k in ((0, 5.5e7), (1, 7.5e7)):
+        hand = ((a + b) ** 2 + b * b) / (a * a * k) + elastic
+        for method in ("analytical", "exact"):
+            frf = Assembly(model).tool_tip_frf("T", 12000.0, [0.0, 0.2], method=method)
+            assert frf.H[0, i, i] == pytest.approx(hand, rel=1e-9), method
+            # the dynamic path at 0.2 Hz tends to the same static value
+            assert frf.H[1, i, i] == pytest.approx(hand, rel=1e-5), method
+            assert frf.H[0, 0, 1] == 0
+
+
+@pytest.mark.parametrize("method", ["analytical", "exact"])
+def test_zero_rpm_and_spin_reversal(method):
+    model = load_model(DEFAULT_MODEL_PATH)
+    asm = Assembly(model)
+    f = GRID[1::4]
+    idle = asm.tool_tip_frf("T1", 0.0, f, method=method)
+    assert np.all(idle.H[:, 0, 1] == 0) and np.all(idle.H[:, 1, 0] == 0)
+    fwd = asm.tool_tip_frf("T1", 30000.0, f, method=method)
+    rev = asm.tool_tip_frf("T1", -30000.0, f, method=method)
+    assert np.max(np.abs(fwd.H[:, 0, 1])) > 1e-3 * np.max(np.abs(fwd.H[:, 0, 0]))
+    np.testing.assert_allclose(rev.H[:, 0, 1], -fwd.H[:, 0, 1], rtol=1e-8, atol=1e-22)
+    np.testing.assert_allclose(rev.H[:, 0, 0], fwd.H[:, 0, 0], rtol=1e-8)
+    # cross-coupled bearings couple the planes even at rest
+    coupled = replace(model, bearings=tuple(replace(b, kxy=2e7, kyx=2e7) for b in model.bearings))
+    assert np.max(np.abs(Assembly(coupled).tool_tip_frf("T1", 0.0, f, method=method).H[:, 0, 1])) > 0
+
+
+def test_zero_stiffness_bearing_changes_nothing():
+    model = load_model(DEFAULT_MODEL_PATH)
+    extra = replace(model, bearings=model.bearings + (Bearing(name="none", position=0.3, kx=0.0, ky=0.0),))
+    f = GRID[1::3]
+    for method, tol in (("exact", 1e-9), ("analytical", 1e-3)):  # the split changes truncation
+        a = Assembly(model).tool_tip_frf("T1", 20000.0, f, method=method).R
+        b = Assembly(extra).tool_tip_frf("T1", 20000.0, f, method=method).R
+        scale = np.abs(a).max(axis=(1, 2), keepdims=True)
+        assert np.max(np.abs(b - a) / scale) < tol, method
+
+
+def test_bearing_inside_a_segment_equals_presplit_segments():
+    inside = simple_model(bearing_positions=(0.0, 0.22))
+    split = replace(inside, spindle_segments=(Segment(0.22, 0.06), Segment(0.08, 0.06)))
+    f = GRID[1::3]
+    for method in ("analytical", "exact"):
+        a = Assembly(inside).tool_tip_frf("T", 25000.0, f, method=method).R
+        b = Assembly(split).tool_tip_frf("T", 25000.0, f, method=method).R
+        np.testing.assert_allclose(a, b, rtol=1e-6, atol=1e-12 * np.abs(a).max())
+
+
+@pytest.mark.parametrize("speed_rpm", [0.0, 40000.0])
+@pytest.mark.parametrize("tool", ["T1", "T2"])
+def test_default_model_against_fem(speed_rpm, tool):
+    """Nelson FEM of the whole assembly (fem.py) as the independent yardstick: |H| within 1 %
+    wherever |H| is within a factor 10 of its peak, and the same main peak frequency (0.5 %)."""
+    fem = pytest.importorskip("rotor_dynamics_ros.fem")
+    model = load_model(DEFAULT_MODEL_PATH)
+    f = GRID[1:]
+    ref = fem.fem_tool_tip_frf(model, tool, speed_rpm, f).H
+    asm = Assembly(model)
+    for method in ("analytical", "exact"):
+        H = asm.tool_tip_frf(tool, speed_rpm, f, method=method).H
+        for i in (0, 1):
+            big = np.abs(ref[:, i, i]) > 0.1 * np.abs(ref[:, i, i]).max()
+            rel = np.abs(np.abs(H[big, i, i]) - np.abs(ref[big, i, i])) / np.abs(ref[big, i, i])
+            assert rel.max() < 1e-2, (method, i)
+            f_peak, f_ref = f[np.argmax(np.abs(H[:, i, i]))], f[np.argmax(np.abs(ref[:, i, i]))]
+            assert f_peak == pytest.approx(f_ref, rel=5e-3), (method, i)
+
+
+def test_flexible_holder_and_tool_joints_against_fem():
+    fem = pytest.importorskip("rotor_dynamics_ros.fem")
+    model = load_model(DEFAULT_MODEL_PATH)
+    jh = Joint(translational_stiffness=5e8, rotational_stiffness=2e6, translational_damping=200.0)
+    jt = Joint(translational_stiffness=2e8, rotational_stiffness=5e5, rotational_damping=1.0)
+    tools = tuple(replace(t, joint=jt) for t in model.tools)
+    model = replace(model, holder_joint=jh, tools=tools)
+    f = GRID[1::2]
+    ref = fem.fem_tool_tip_frf(model, "T1", 20000.0, f).H
+    H = Assembly(model).tool_tip_frf("T1", 20000.0, f, method="exact").H
+    big = np.abs(ref[:, 0, 0]) > 0.1 * np.abs(ref[:, 0, 0]).max()
+    assert np.max(np.abs(np.abs(H[big, 0, 0]) - np.abs(ref[big, 0, 0])) / np.abs(ref[big, 0, 0])) < 1e-2
+
+
+def test_cache_and_tool_swap_statistics():
+    model = load_model(DEFAULT_MODEL_PATH)
+    asm = Assembly(model, cache_size=2)
+    f = GRID[::10]
+    first = asm.tool_tip_frf("T1", 20000.0, f)
+    assert asm.stats == dict(spindle_builds=1, cache_hits=0, cache_misses=1, tool_couplings=1)
+    asm.tool_tip_frf("T2", 20000.0, f)  # tool swap at a cached speed: no spindle rebuild
+    assert asm.stats == dict(spindle_builds=1, cache_hits=1, cache_misses=1, tool_couplings=2)
+    again = asm.tool_tip_frf("T1", 20000.0, f)
+    np.testing.assert_array_equal(again.R, first.R)
+    asm.tool_tip_frf("T1", 30000.0, f)
+    asm.tool_tip_frf("T1", 40000.0, f)  # evicts 20000 rpm (LRU, size 2)
+    asm.tool_tip_frf("T1", 20000.0, f)
+    s = asm.stats
+    assert s["spindle_builds"] == 4 and s["cache_misses"] == 4 and s["cache_hits"] == 2
+    asm.tool_tip_frf("T1", 20000.0, f, method="exact")  # the method is part of the key
+    assert asm.stats["cache_misses"] == 5
+    asm.tool_tip_frf("T1", 20000.0, f[:-1])  # so is the frequency grid
+    assert asm.stats["cache_misses"] == 6
+
+
+def test_result_type_and_custom_tool():
+    model = load_model(DEFAULT_MODEL_PATH)
+    asm = Assembly(model)
+    f = GRID[::50]
+    frf = asm.tool_tip_frf("T2", 10000.0, f)
+    assert isinstance(frf, ToolTipFrf)
+    assert frf.tool_id == "T2" and frf.method == "analytical" and frf.speed_rpm == 10000.0
+    assert frf.H.shape == (f.size, 2, 2) and frf.R.shape == (f.size, 4, 4)
+    assert frf.H.dtype == np.complex128 and np.all(np.isfinite(frf.H))
+    np.testing.assert_array_equal(frf.H, frf.R[:, [0, 2]][:, :, [0, 2]])
+    with pytest.raises(ValueError):
+        frf.H[0, 0, 0] = 0  # results are read-only
+    custom = Tool(id="custom", flutes=3, diameter=0.01, segments=model.tool("T2").segments)
+    np.testing.assert_array_equal(asm.tool_tip_frf(custom, 10000.0, f).H, frf.H)
+    assert asm.tool_tip_frf(custom, 10000.0, f).tool_id == "custom"
+    R = asm.holder_receptance(10000.0, f)
+    assert R.shape == (f.size, 4, 4) and np.all(np.isfinite(R))
+
+
+def test_bad_input_names_the_problem():
+    asm = Assembly(load_model(DEFAULT_MODEL_PATH))
+    with pytest.raises(ModelError, match="T9"):
+        asm.tool_tip_frf("T9", 0.0, [1.0])
+    with pytest.raises(ValueError, match="frequency_hz"):
+        asm.tool_tip_frf("T1", 0.0, [-1.0])
+    with pytest.raises(ValueError, match="frequency_hz"):
+        asm.tool_tip_frf("T1", 0.0, [])
+    with pytest.raises(ValueError, match="speed_rpm"):
+        asm.tool_tip_frf("T1", float("nan"), [1.0])
+    with pytest.raises(ValueError, match="method"):
+        asm.tool_tip_frf("T1", 0.0, [1.0], method="ansys")
+    with pytest.raises(ValueError, match="cache_size"):
+        Assembly(load_model(DEFAULT_MODEL_PATH), cache_size=0)
+    unsupported = simple_model(bearing_positions=(0.1,))
+    with pytest.raises(ValueError, match="statically supported"):
+        Assembly(unsupported).tool_tip_frf("T", 0.0, [0.0])
