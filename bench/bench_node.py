@@ -105,19 +105,18 @@ def run_session(record: bool, repeats: int, workdir: Path) -> dict:
         out["startup_to_library_precomputed_s"] = time.perf_counter() - t_start
         probe.spin_until(lambda: probe.speed.get_subscription_count() and probe.tool.get_subscription_count(), 10)
 
-        new_speed = []
-        for i in range(repeats):  # every speed unseen: a spindle build at that speed
-            s = 6000.0 + 3917.0 * i + (17.0 if record else 0.0)
-            new_speed.append(probe.answer(lambda: probe.speed.publish(Float64(data=s)), s, "T1"))
-        speed = s
-        library_tool, tool_id = [], "T1"
-        for i in range(2 * repeats):  # library tools, precomputed at start-up, at a cached speed
-            tool_id = "T2" if tool_id == "T1" else "T1"
-            library_tool.append(probe.answer(lambda: probe.tool.publish(ToolChange(tool_id=tool_id)), speed, tool_id))
+        new_speed, library_first, library_back = [], [], []
+        for i in range(repeats):
+            speed = 6000.0 + 3917.0 * i + (17.0 if record else 0.0)  # unseen: a spindle build
+            new_speed.append(probe.answer(lambda: probe.speed.publish(Float64(data=speed)), speed, "T1"))
+            # T2 was never used at this speed: its FRF needs one tool coupling (spindle cached), its
+            # lobes are precomputed. Changing back to T1 then hits the per-(tool, speed) result cache.
+            library_first.append(probe.answer(lambda: probe.tool.publish(ToolChange(tool_id="T2")), speed, "T2"))
+            library_back.append(probe.answer(lambda: probe.tool.publish(ToolChange(tool_id="T1")), speed, "T1"))
         unseen_tool = []
-        for i in range(repeats):  # a tool never seen before: its whole speed-dependent boundary
+        for i in range(max(2, repeats // 2)):  # a tool never seen before: its whole speed-dependent boundary
             msg = custom_tool(i + (100 if record else 0))
-            unseen_tool.append(probe.answer(lambda: probe.tool.publish(msg), speed, msg.tool_id, 30.0))
+            unseen_tool.append(probe.answer(lambda: probe.tool.publish(msg), speed, msg.tool_id, 60.0))
         probe.answer(lambda: probe.tool.publish(ToolChange(tool_id="T1")), speed, "T1")
         c0 = int(probe.value("computations") or 0)
         t0 = time.perf_counter()
@@ -126,10 +125,13 @@ def run_session(record: bool, repeats: int, workdir: Path) -> dict:
             last = 10000.0 + 20.0 * k + (3.0 if record else 0.0)
             probe.speed.publish(Float64(data=last))
         burst_publish = time.perf_counter() - t0
-        probe.spin_until(lambda: any(m.spindle_speed_rpm == last for _, m in probe.recs), 30.0)
+        done = lambda: any(m.spindle_speed_rpm == last for _, m in probe.recs)  # noqa: E731
+        while not probe.spin_until(done, 1.0) and time.perf_counter() - t0 < 60:
+            probe.speed.publish(Float64(data=last))  # the speed link is best effort: the last may be lost
         burst_done = time.perf_counter() - t0
         probe.spin_until(lambda: False, 0.3)
-        out.update(new_speed_s=new_speed, library_tool_change_s=library_tool, unseen_tool_change_s=unseen_tool,
+        out.update(new_speed_s=new_speed, library_tool_change_s=library_first, tool_change_back_s=library_back,
+                   unseen_tool_change_s=unseen_tool,
                    burst_messages=1000, burst_publish_s=burst_publish, burst_to_last_answer_s=burst_done,
                    burst_recomputations=int(probe.value("computations") or 0) - c0,
                    cache_hits=int(probe.value("cache_hits") or 0), spindle_builds=int(probe.value("spindle_builds") or 0))
@@ -152,6 +154,36 @@ def run_session(record: bool, repeats: int, workdir: Path) -> dict:
     return out
 
 
+def core_reference(repeats: int = 3) -> dict:
+    """The core's share of each path, in this process without DDS (same run, same machine load)."""
+    import numpy as np
+
+    from rotor_dynamics_ros.assembly import Assembly
+    from rotor_dynamics_ros.pipeline import Pipeline, Settings
+    from rotor_dynamics_ros.stability import zoa_lobes
+
+    model = load_model(DEFAULT_MODEL_PATH)
+    settings = Settings()
+    f = settings.frequency_hz
+    a = Assembly(model)
+    cut = Pipeline(model, settings).cutting_conditions("T1")
+    new, swap, lobes = [], [], []
+    for i in range(repeats):
+        speed = 7777.0 + 1111.0 * i
+        t0 = time.perf_counter()
+        frf = a.tool_tip_frf("T1", speed, f)
+        t1 = time.perf_counter()
+        a.tool_tip_frf("T2", speed, f)
+        t2 = time.perf_counter()
+        zoa_lobes(frf.frequency_hz, frf.H, cut, speed_min_rpm=speed)
+        t3 = time.perf_counter()
+        new.append(t1 - t0)
+        swap.append(t2 - t1)
+        lobes.append(t3 - t2)
+    return {"frequencies": int(f.size), "frf_new_speed_s": float(np.median(new)),
+            "frf_tool_swap_cached_speed_s": float(np.median(swap)), "zoa_lobes_current_speed_s": float(np.median(lobes))}
+
+
 def _stats(xs):
     return {"median_ms": 1e3 * statistics.median(xs), "max_ms": 1e3 * max(xs), "n": len(xs)}
 
@@ -163,11 +195,14 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     os.environ["ROS_DOMAIN_ID"] = str(claim_domain_id())
     sessions = {}
+    core = core_reference()
+    load = os.getloadavg()
     with tempfile.TemporaryDirectory() as tmp:
         for record in (False, True):
             sessions["on" if record else "off"] = run_session(record, args.repeats, Path(tmp) / f"rec_{record}")
     rows = [("new speed -> recommendation", "new_speed_s", BUDGET_SPEED_S),
             ("library tool change @ cached speed", "library_tool_change_s", BUDGET_TOOL_S),
+            ("change back to the previous tool", "tool_change_back_s", BUDGET_TOOL_S),
             ("unseen custom tool @ cached speed", "unseen_tool_change_s", None)]
     table = []
     print(f"{'latency over DDS (probe process -> node process)':<40} {'rec':>4} {'median ms':>10} {'max ms':>9} "
@@ -188,7 +223,11 @@ def main(argv=None) -> int:
               f"{s['startup_to_library_precomputed_s']:.2f} s; burst of 1000 speeds: {s['burst_recomputations']} "
               f"recomputations, last answer {1e3 * s['burst_to_last_answer_s']:.0f} ms after the first publish; "
               f"exit status {s['exit_status']}")
-    result = {"benchmark": "node", "machine": {"python": platform.python_version(), "cpus": os.cpu_count(),
+    print(f"core share without DDS ({core['frequencies']} frequencies): FRF at a new speed "
+          f"{1e3 * core['frf_new_speed_s']:.0f} ms, tool swap at a cached speed {1e3 * core['frf_tool_swap_cached_speed_s']:.0f} ms, "
+          f"ZOA lobes at the current speed {1e3 * core['zoa_lobes_current_speed_s']:.0f} ms")
+    print(f"load average at start (1/5/15 min): {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cpus")
+    result = {"benchmark": "node", "core_reference": core, "load_average_at_start": load, "machine": {"python": platform.python_version(), "cpus": os.cpu_count(),
                                                 "platform": platform.platform()},
               "budgets_ms": {"tool_change_cached_speed": 1e3 * BUDGET_TOOL_S, "new_speed": 1e3 * BUDGET_SPEED_S},
               "table": table, "recording_ratio_on_off": ratios, "sessions": sessions}

@@ -9,9 +9,10 @@ new speed -> recommendation <= 0.5 s; measured in bench/bench_node.py):
   (its LRU). A tool change at a seen speed then recouples only the tool.
 - per (tool, cutting conditions): the speed-dependent stability boundary over
   [speed_min_rpm, speed_max_rpm] (FRFs at the `frf_speeds_rpm` nodes, interpolated in speed between
-  them; recommend.speed_dependent_boundary). It does not depend on the current speed, so a new speed
-  costs one FRF and the ZOA lobes of that FRF. The node fills this cache for every library tool
-  at start-up, so a library tool change costs the same.
+  them; recommend.speed_dependent_boundary). It does not depend on the current speed. Inside the range
+  the recommendation is read from it, so it is ready before the FRF at the new speed (which the node
+  publishes next); outside the range it comes from the ZOA lobes of the FRF at that speed. The node
+  fills this cache for every library tool at start-up.
 - The lobes use the published frequency grid (0.5 Hz by default, the paper's): the default model's
   bearing modes near 260 and 325 Hz have half-power widths of 2.5-5 Hz (c = 10 N s/m), and a 2 Hz grid
   moves the boundary by ~50 % at half the speeds (docs/node.md).
@@ -42,6 +43,8 @@ MAX_SPEED_RPM = 200_000.0
 MAX_FREQUENCY_POINTS = 200_001
 # Below this speed the recommendation uses the absolute stability limit (see Pipeline.recommendation).
 MIN_LOBE_SPEED_RPM = 2000.0
+JUMP = 0.10  # relative step between neighbouring boundary points treated as a discontinuity
+BEST_SPEED_TIE = 0.02  # relative; as recommend.recommend's default tie_tolerance
 
 # field -> (low, high, low_inclusive, high_inclusive) for the float/int settings.
 _RANGES = {
@@ -272,6 +275,48 @@ class Pipeline:
             self._boundaries.popitem(last=False)
         return boundary
 
+    def recommendation_in_range(self, speed: float, boundary, tool) -> Recommendation:
+        """The recommendation at a speed inside [speed_min_rpm, speed_max_rpm], read from the
+        speed-dependent boundary alone (no FRF needed, so it is ready before the FRF is).
+
+        critical depth: the boundary linearly interpolated between its two grid points around `speed`
+        (grid spacing (max - min)/(boundary_points - 1)), or the smaller of the two where they differ
+        by more than JUMP (a lobe ends within the step: interpolating across it would be optimistic);
+        chatter frequency and lobe of the nearer point.
+        The boundary's own speed interpolation between FRF nodes is within 3 % of the FRF computed at the
+        exact speed on the default model (recommend.interpolation_error; test_pipeline.py checks it).
+        Best speed: as recommend.recommend (deepest usable cut; near ties within 2 % go to the speed
+        nearest the current one).
+        """
+        s = self.settings
+        grid, depth = boundary.speed_rpm, boundary.depth_limit_m
+        j = int(np.clip(np.searchsorted(grid, speed, side="right") - 1, 0, grid.size - 2))
+        w = (speed - grid[j]) / (grid[j + 1] - grid[j])
+        lo, hi = sorted((float(depth[j]), float(depth[j + 1])))
+        critical = float((1.0 - w) * depth[j] + w * depth[j + 1]) if hi <= lo * (1 + JUMP) else lo
+        near = j if w < 0.5 else j + 1
+        flute = tool.flute_length
+
+        def usable(d):
+            d = np.asarray(d, dtype=float) * s.safety_factor
+            return d if flute is None else np.minimum(d, flute)
+
+        speeds = np.append(grid, speed)
+        crit = np.append(depth, critical)
+        use = usable(crit)
+        top = float(np.max(use))
+        cand = np.flatnonzero(use >= top * (1 - BEST_SPEED_TIE) if math.isfinite(top) else use == top)
+        pick = cand[np.argmin(np.abs(speeds[cand] - speed))]
+        return Recommendation(
+            spindle_speed_rpm=speed, critical_depth_m=critical, recommended_depth_m=float(usable(critical)),
+            safety_factor=float(s.safety_factor), chatter_frequency_hz=float(boundary.chatter_frequency_hz[near]),
+            lobe_index=int(boundary.lobe[near]), best_speed_rpm=float(speeds[pick]),
+            best_speed_depth_m=float(use[pick]), best_speed_critical_depth_m=float(crit[pick]),
+            speed_min_rpm=float(s.speed_min_rpm), speed_max_rpm=float(s.speed_max_rpm),
+            feed_angle_deg=float(s.feed_angle_deg),
+            depth_capped_by_flute_length=bool(flute is not None and critical * s.safety_factor > flute),
+            flute_length_m=None if flute is None else float(flute))
+
     def recommendation(self, frf, boundary, cutting, tool) -> Recommendation:
         """The recommendation at frf.speed_rpm from the ZOA lobes of that very FRF (docs/node.md).
 
@@ -301,10 +346,14 @@ class Pipeline:
             recommended_depth_m=min(usable, tool.flute_length) if capped else usable,
             chatter_frequency_hz=float(lobes.frequency_hz[i]), lobe_index=-1, depth_capped_by_flute_length=capped)
 
-    def compute(self, speed_rpm, tool) -> PipelineResult:
+    def compute(self, speed_rpm, tool, on_recommendation=None) -> PipelineResult:
         """FRF at `speed_rpm`, the boundary for `tool`, and the recommendation at `speed_rpm`.
 
         speed_rpm: rev/min, finite and >= 0. tool: a tool id or a `Tool`.
+        Inside [speed_min_rpm, speed_max_rpm] the recommendation comes from the (cached) boundary
+        (`recommendation_in_range`), outside it from the ZOA lobes of the FRF at that very speed
+        (`recommendation`). on_recommendation(rec): called as soon as the recommendation is known,
+        before the FRF when it does not need it (the node publishes from it).
         Raises ValueError (ModelError is one) naming the bad input; nothing is cached for it.
         """
         t0 = time.perf_counter()
@@ -313,17 +362,31 @@ class Pipeline:
         hit = self._results.get((tool, speed))
         if hit is not None:
             self._results.move_to_end((tool, speed))
+            if on_recommendation is not None:
+                on_recommendation(hit.recommendation)
             return dataclasses.replace(hit, timings={"total_s": time.perf_counter() - t0, "result_cached": 1.0})
         cutting = self.cutting_conditions(tool)
         cached = (tool, cutting) in self._boundaries
         boundary = self.boundary(tool, cutting)
         t1 = time.perf_counter()
-        frf = self.frf(tool, speed)
+        s = self.settings
+        rec = None
+        in_range = s.speed_min_rpm <= speed <= s.speed_max_rpm
+        if in_range:
+            rec = self.recommendation_in_range(speed, boundary, tool)
+            if on_recommendation is not None:
+                on_recommendation(rec)
         t2 = time.perf_counter()
-        rec = self.recommendation(frf, boundary, cutting, tool)
+        frf = self.frf(tool, speed)
         t3 = time.perf_counter()
-        timings = {"boundary_s": t1 - t0, "frf_s": t2 - t1, "recommend_s": t3 - t2, "total_s": t3 - t0,
-                   "boundary_cached": float(cached), "result_cached": 0.0}
+        if rec is None:
+            rec = self.recommendation(frf, boundary, cutting, tool)
+            if on_recommendation is not None:
+                on_recommendation(rec)
+        t4 = time.perf_counter()
+        timings = {"boundary_s": t1 - t0, "frf_s": t3 - t2, "recommend_s": (t2 - t1) + (t4 - t3),
+                   "to_recommendation_s": (t2 - t0) if in_range else (t4 - t0),
+                   "total_s": t4 - t0, "boundary_cached": float(cached), "result_cached": 0.0}
         result = PipelineResult(frf=frf, lobes=boundary, recommendation=rec, cutting=cutting, timings=timings)
         self._results[(tool, speed)] = result
         while len(self._results) > self._result_cache_size:

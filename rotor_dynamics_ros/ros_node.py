@@ -286,7 +286,9 @@ class RotorDynamicsNode(RecordingHost, Node):
             self.reused += 1
             self.state = "ok"
             return
-        result = pipeline.compute(speed, tool)
+        # The recommendation is published as soon as it is known (before the FRF inside the speed range).
+        result = pipeline.compute(speed, tool, on_recommendation=lambda rec: self._publish_recommendation(
+            rec, tool, pipeline.settings))
         self._accept(pipeline, tool, job)
         self._speed = speed
         self._publish_result(result, tool, pipeline.settings)
@@ -305,17 +307,19 @@ class RotorDynamicsNode(RecordingHost, Node):
         pub.publish(data)
         self._record(pub.topic_name, data, None, time.time_ns())
 
+    def _publish_recommendation(self, rec, tool, settings) -> None:
+        with self._lock:
+            self.computations += 1  # counters first, so whoever sees the output sees them too
+            self.state = "ok"
+            self._publish(self.pub_depth, conversions.recommendation_to_message(
+                tool.id, rec, speed_min_rpm=settings.speed_min_rpm, speed_max_rpm=settings.speed_max_rpm,
+                feed_angle_deg=settings.feed_angle_deg, stamp=self.get_clock().now().to_msg()))
+
     def _publish_result(self, result, tool, settings) -> None:
         stamp = self.get_clock().now().to_msg()
         with self._lock:
-            self.last_result = result  # state first, so whoever sees the output sees the counters too
-            self.computations += 1
+            self.last_result = result
             self.last_compute_s = result.timings.get("total_s", float("nan"))
-            self.state = "ok"
-            # The recommendation goes first: it is what the CNC waits for.
-            self._publish(self.pub_depth, conversions.recommendation_to_message(
-                tool.id, result.recommendation, speed_min_rpm=settings.speed_min_rpm,
-                speed_max_rpm=settings.speed_max_rpm, feed_angle_deg=settings.feed_angle_deg, stamp=stamp))
             self._publish(self.pub_frf, conversions.frf_to_message(result.frf, stamp=stamp))
         self._publish_lobes(tool, result.lobes, result.cutting, settings, stamp)
         self.publish_diagnostics()

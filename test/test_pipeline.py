@@ -64,3 +64,122 @@ def test_bad_speeds_are_refused_naming_spindle_speed(value, needle):
 
 def test_zero_speed_is_a_valid_input():
     assert check_speed(0) == 0.0
+
+
+# ------------------------------------------------------------------------------ computation
+# A 2 Hz grid and a 10-30 krpm range keep these tests at seconds; the node's defaults are the paper's
+# 0.5 Hz grid over 5-40 krpm (exercised by the demo and the benchmark).
+from rotor_dynamics_ros.assembly import Assembly  # noqa: E402
+from rotor_dynamics_ros.model import DEFAULT_MODEL_PATH, ModelError, Tool, Segment, load_model  # noqa: E402
+from rotor_dynamics_ros.pipeline import Pipeline  # noqa: E402
+from rotor_dynamics_ros.stability import boundary_from_frf  # noqa: E402
+
+QUICK = Settings(speed_min_rpm=10000.0, speed_max_rpm=30000.0, frequency_step_hz=2.0)
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load_model(DEFAULT_MODEL_PATH)
+
+
+@pytest.fixture(scope="module")
+def pipe(model):
+    p = Pipeline(model, QUICK)
+    p.compute(20000.0, "T1")
+    return p
+
+
+def test_frf_equals_a_fresh_assembly(pipe, model):
+    r = pipe.compute(17000.0, "T1")
+    ref = Assembly(model).tool_tip_frf("T1", 17000.0, QUICK.frequency_hz, method="analytical")
+    np.testing.assert_array_equal(r.frf.frequency_hz, QUICK.frequency_hz)
+    np.testing.assert_allclose(r.frf.H, ref.H, rtol=1e-12, atol=0)
+    assert (r.frf.tool_id, r.frf.speed_rpm, r.recommendation.spindle_speed_rpm) == ("T1", 17000.0, 17000.0)
+
+
+@pytest.mark.parametrize("tool", ["T1", "T2"])
+def test_in_range_depth_matches_the_zoa_of_the_frf_at_that_very_speed(pipe, model, tool):
+    """The recommendation inside the range reads the speed-dependent boundary (FRFs every 2500 rpm,
+    interpolated); the reference is the ZOA boundary of the FRF computed at the exact speed. Node
+    interpolation measured at most 3.1 % on this model (docs/node.md), so 5 % is the tolerance where
+    the boundary is continuous; across a jump (a lobe ending within one grid step) the node must err
+    on the safe side, never above the exact value by more than that."""
+    cutting = pipe.cutting_conditions(tool)
+    h = (QUICK.speed_max_rpm - QUICK.speed_min_rpm) / (QUICK.boundary_points - 1)
+    continuous = 0
+    for speed in (11234.0, 13750.0, 16250.0, 18750.0, 23456.0, 26250.0, 28750.0):
+        r = pipe.compute(speed, tool)
+        rec, frf = r.recommendation, r.frf  # the FRF itself is checked against a fresh Assembly above
+        near = boundary_from_frf(frf.frequency_hz, frf.H, cutting, [speed - h, speed, speed + h]).depth_limit_m
+        exact = near[1]
+        assert rec.critical_depth_m <= exact * 1.05, (tool, speed)
+        if near.max() <= 1.1 * near.min():
+            continuous += 1
+            assert rec.critical_depth_m == pytest.approx(exact, rel=0.05), (tool, speed)
+    assert continuous >= 5  # most of these speeds are away from jumps
+
+
+def test_outside_the_range_the_depth_is_the_exact_zoa(pipe, model):
+    cutting = pipe.cutting_conditions("T1")
+    for speed in (6000.0, 35000.0):
+        r = pipe.compute(speed, "T1")
+        rec, frf = r.recommendation, r.frf
+        exact = boundary_from_frf(frf.frequency_hz, frf.H, cutting, [speed]).depth_limit_m[0]
+        assert rec.critical_depth_m == pytest.approx(exact, rel=1e-9)
+        assert QUICK.speed_min_rpm <= rec.best_speed_rpm <= QUICK.speed_max_rpm
+
+
+def test_stopped_spindle_gets_the_absolute_stability_limit(pipe, model):
+    """ZOA: every lobe's minimum touches the absolute limit min_f a_lim(f) and none goes below it, so
+    the boundary of the 0 rpm FRF over any speed range is >= that value and comes close to it."""
+    r = pipe.compute(0.0, "T1")
+    rec, frf0 = r.recommendation, r.frf
+    b = boundary_from_frf(frf0.frequency_hz, frf0.H, pipe.cutting_conditions("T1"), np.linspace(3000, 30000, 2000))
+    assert np.min(b.depth_limit_m) >= rec.critical_depth_m * (1 - 1e-9)
+    assert np.min(b.depth_limit_m) <= rec.critical_depth_m * 1.05
+    assert rec.lobe_index == -1 and rec.recommended_depth_m == pytest.approx(0.8 * rec.critical_depth_m)
+
+
+def test_recommendation_contract(pipe):
+    for tool, flute in (("T1", 0.045), ("T2", 0.040)):
+        r = pipe.compute(21000.0, tool)
+        rec, b = r.recommendation, r.lobes
+        assert rec.recommended_depth_m == pytest.approx(min(0.8 * rec.critical_depth_m, flute), rel=1e-12)
+        assert rec.depth_capped_by_flute_length == (0.8 * rec.critical_depth_m > flute)
+        assert QUICK.speed_min_rpm <= rec.best_speed_rpm <= QUICK.speed_max_rpm
+        usable = np.minimum(0.8 * b.depth_limit_m, flute)
+        assert rec.best_speed_depth_m >= (1 - 0.02) * usable.max()  # the deepest, up to the 2 % tie rule
+        assert b.speed_rpm[0] == QUICK.speed_min_rpm and b.speed_rpm[-1] == QUICK.speed_max_rpm
+
+
+def test_tool_change_at_a_seen_speed_builds_no_spindle(model):
+    p = Pipeline(model, QUICK)
+    p.compute(20000.0, "T1")  # spindle at 20000 rpm and at every FRF node now cached
+    before = p.assembly.stats
+    r = p.compute(20000.0, "T2")  # a tool never used before: its boundary and FRF
+    after = p.assembly.stats
+    assert after["spindle_builds"] == before["spindle_builds"]
+    assert after["cache_misses"] == before["cache_misses"]
+    assert after["tool_couplings"] == before["tool_couplings"] + QUICK.frf_speeds_rpm.size + 1
+    assert r.frf.tool_id == "T2" and p.boundary_computations == 2
+
+
+def test_caches_never_change_the_numbers(pipe, model):
+    warm = pipe.compute(24000.0, "T2")
+    again = pipe.compute(24000.0, "T2")
+    cold = Pipeline(model, QUICK).compute(24000.0, "T2")
+    assert again.timings["result_cached"] == 1.0
+    for other in (again, cold):
+        assert other.recommendation == warm.recommendation
+        np.testing.assert_array_equal(other.frf.H, warm.frf.H)
+        np.testing.assert_array_equal(other.lobes.depth_limit_m, warm.lobes.depth_limit_m)
+
+
+def test_bad_tools_are_refused_naming_the_problem(pipe):
+    with pytest.raises(ModelError, match="NOPE"):
+        pipe.compute(20000.0, "NOPE")
+    tiny = Tool(id="tiny", flutes=2, diameter=0.002, segments=(Segment(0.03, 0.002),))
+    with pytest.raises(ValueError, match="radial_depth"):
+        pipe.compute(20000.0, tiny)
+    with pytest.raises(ValueError, match="spindle_speed"):
+        pipe.compute(math.nan, "T1")
