@@ -274,7 +274,6 @@ class VerifyReport:
     def __init__(self, rtol: float):
         self.rtol = rtol
         self.rows: dict[tuple, list] = {}  # (topic, field) -> [n, max_abs, max_rel, failures, first_bad]
-        self.problems: list[str] = []
         self.inputs = {"spindle_speed": 0, "tool_change": 0, "custom_tools": 0, "rejected": 0}
         self.outputs = 0
         self.messages = 0
@@ -292,7 +291,7 @@ class VerifyReport:
 
     @property
     def ok(self) -> bool:
-        return not self.problems and all(r[3] == 0 for r in self.rows.values()) and self.outputs > 0
+        return self.outputs > 0 and all(r[3] == 0 for r in self.rows.values())
 
     def table(self) -> str:
         lines = [f"verify: {self.messages} messages ({self.inputs['spindle_speed']} spindle_speed, "
@@ -309,7 +308,8 @@ class VerifyReport:
                          f"{'FAIL' if bad else 'ok':<6}  {where}")
         if len(lines) == 2:
             lines.append("(every compared field is identical)")
-        lines += [f"problem: {p}" for p in self.problems]
+        if self.outputs == 0:
+            lines.append("problem: the output channels hold no messages: nothing to verify")
         lines.append("verify: PASS" if self.ok else "verify: FAIL")
         return "\n".join(lines)
 
