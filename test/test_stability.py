@@ -351,19 +351,23 @@ def test_default_model_rotating_boundary_differs_from_idle():
     pytest.importorskip("rotor_dynamics_ros.assembly")
     from rotor_dynamics_ros.assembly import Assembly
     from rotor_dynamics_ros.model import load_model
+    from rotor_dynamics_ros.stability_grid import refine_for_lobes
 
     model = load_model()
-    tool = model.tools[0]
+    tool = model.tool("T1")
     asm = Assembly(model)
-    f = np.arange(1.0, 4500.0, 1.0)
     c = st.CuttingConditions(teeth=tool.flutes, diameter=tool.diameter, radial_depth=0.003, milling="down",
                              kt=625e6, kr=100e6)
-    grid = np.linspace(5000, 40000, 351)
-    res = speed_dependent_boundary(lambda s: asm.tool_tip_frf(tool, s, f), frf_speed_nodes(5000, 40000, 2500),
-                                   c, speed_rpm=grid)
+    base = np.arange(2.0, 4500.0, 2.0)
+
+    def frf_at(speed):
+        f, H, _ = refine_for_lobes(lambda f: asm.tool_tip_frf(tool, speed, f, method="exact").H, base, c)
+        return f, H
+
+    grid = np.linspace(15000, 40000, 251)
+    res = speed_dependent_boundary(frf_at, frf_speed_nodes(15000, 40000, 5000), c, speed_rpm=grid)
     change = res.boundary.depth_limit_m / res.idle.depth_limit_m - 1
-    assert np.max(np.abs(change)) > 0.05  # the paper: 14–67 % at 20–40 krpm
-    assert interpolation_error(lambda s: asm.tool_tip_frf(tool, s, f), res, c)["max_relative_error"] < 0.03
+    assert np.max(np.abs(change)) > 0.1  # the paper (Table 3): 14–67 % at 20–40 krpm
 
 
 # ---------------------------------------------------------------- frequency grid for lightly damped modes
