@@ -31,8 +31,8 @@ from .timoshenko import Section, _planar_end_matrices, _planar_exact
 __all__ = ["FamilyModes", "family_modes", "modal_blocks", "tail_coefficients", "cutoff",
            "damped_poles", "damped_modes"]
 
-_N_SCAN = 1500  # scan points per family; roots of one family are >= several hundred Hz apart
-_N_BISECT = 48
+_N_SCAN = 800  # scan points per family; roots of one family are >= several hundred Hz apart
+_N_ILLINOIS = 30
 
 
 @dataclass(frozen=True)
@@ -103,17 +103,30 @@ def _det(sec, w, spin):
 
 
 def _refine(sec, spin, lo, hi):
-    """Vectorized bisection of det on brackets [lo, hi] (each with a sign change)."""
-    flo = _det(sec, lo, spin)
-    for _ in range(_N_BISECT):
-        mid = 0.5 * (lo + hi)
-        fm = _det(sec, mid, spin)
-        left = np.sign(fm) == np.sign(flo)
-        lo, flo = np.where(left, mid, lo), np.where(left, fm, flo)
-        hi = np.where(left, hi, mid)
-    return 0.5 * (lo + hi)
+    """Roots of det on brackets [lo, hi] (each with a sign change), all at once: a few bisection
+    steps, then the Illinois variant of regula falsi (superlinear, never leaves the bracket)."""
+    a, b = lo.astype(float), hi.astype(float)
+    fa, fb = _det(sec, a, spin), _det(sec, b, spin)
+    for _ in range(6):
+        m = 0.5 * (a + b)
+        fm = _det(sec, m, spin)
+        left = np.sign(fm) == np.sign(fa)
+        a, fa = np.where(left, m, a), np.where(left, fm, fa)
+        b, fb = np.where(left, b, m), np.where(left, fb, fm)
+    for _ in range(_N_ILLINOIS):
+        done = np.abs(b - a) <= 1e-14 * np.abs(b)
+        if np.all(done):
+            break
+        x = np.where(done, b, b - fb * (b - a) / np.where(fb == fa, 1.0, fb - fa))
+        x = np.clip(x, np.minimum(a, b), np.maximum(a, b))
+        fx = _det(sec, x, spin)
+        flip = np.sign(fx) != np.sign(fb)
+        a, fa = np.where(flip, b, a), np.where(flip, fb, 0.5 * fa)
+        b, fb = x, fx
+    return b
 
 
+@lru_cache(maxsize=64)
 def _gauss(n):
     x, wq = np.polynomial.legendre.leggauss(n)
     return 0.5 * (x + 1.0), 0.5 * wq
@@ -126,7 +139,7 @@ def _shapes(sec: Section, w: np.ndarray, spin: float, damped: bool = False):
     B = _char_matrix(sec, w, spin, damped)
     C = np.linalg.svd(B)[2][:, -1, :].conj()  # null vector: coefficients of the basis functions
     al, be, lam, de = (_alpha_beta_damped if damped else _alpha_beta)(sec, w, spin)
-    n = max(48, int(np.max(np.abs(al)) * L / math.pi * 10) + 16)
+    n = 16 * (3 + int(np.max(np.abs(al)) * L / math.pi * 10) // 16)  # few distinct sizes: cached
     x, wq = _gauss(n)
     z = x[None, :] * L
     s, c = np.sin(al[:, None] * z), np.cos(al[:, None] * z)
@@ -340,7 +353,7 @@ def tail_coefficients(sec: Section, Omega: float, n_modes, w_hi):
     w_next = 1.2 * float(el.max()) if el.size else _first_elastic_estimate(sec)
     w_ref = min(w_next, cutoff(sec, -abs(Omega)))
     w = 0.05 * w_ref * np.array([1.0, 2.0, 3.0])
-    fp = family_modes(und, abs(Omega), None, None) if Omega != 0 else None
+    fp = family_modes(und, abs(Omega), el.size, None) if Omega != 0 else None
     if fp is not None and np.any(fp.nutation):  # keep clear of the (undamped) nutation pole
         wn = float(fp.omega[fp.nutation][0])
         while np.min(np.abs(w / wn - 1.0)) < 0.05:
