@@ -9,8 +9,8 @@ Cases, all measured in this run:
   counts what survived; the loss is reported in milliseconds of recording.
 - `replay --mode verify` throughput in messages/s on a session of 10 000 speed messages (with the
   node's outputs for each setpoint, made by `Pipeline` exactly as the node makes them).
-- recommendation latency with recording on and off, with the real node over DDS: bench/bench_node.py's
-  sessions (run here with few repeats; --no-node skips it).
+- recommendation latency with recording on and off, with the real node over DDS, switched by its own
+  services between interleaved measurements (--no-node skips it).
 """
 from __future__ import annotations
 
@@ -176,6 +176,87 @@ def verify_session(directory, n_speed: int) -> str:
     return rec.path
 
 
+def node_latency_on_off(workdir: Path, repeats: int) -> dict:
+    """Recommendation latency of the real node with recording on and off, interleaved in one node.
+
+    The node and a probe share one process and one executor (real rclpy, DDS on this process's own
+    domain). Recording is switched with the node's own ~/stop_recording and ~/start_recording
+    services between measurements, so both modes see the same caches and the same machine load.
+    Measured: a library tool change at a cached speed (T1 <-> T2) and a new speed (its FRF: one
+    spindle build at that speed, lobes cached), publish to CuttingRecommendation arrival.
+    """
+    import rclpy
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from rotor_dynamics_msgs.msg import CuttingRecommendation, ToolChange
+    from std_srvs.srv import Trigger
+
+    from rotor_dynamics_ros.demo import claim_domain_id
+    from rotor_dynamics_ros.node import RotorDynamicsNode
+
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=claim_domain_id())
+    latched = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    node = RotorDynamicsNode(context=ctx, parameter_overrides=[Parameter("record_directory", value=str(workdir))])
+    probe = rclpy.create_node("bench_probe", context=ctx)
+    recs = []
+    probe.create_subscription(CuttingRecommendation, "stable_depth",
+                              lambda m: recs.append((time.perf_counter(), m)), latched)
+    speed_pub = probe.create_publisher(Float64, "spindle_speed", reliable)
+    tool_pub = probe.create_publisher(ToolChange, "tool_change", reliable)
+    clients = {k: probe.create_client(Trigger, f"/{node.get_name()}/{k}_recording") for k in ("start", "stop")}
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    ex.add_node(probe)
+
+    def spin_until(cond, timeout=120.0):
+        end = time.perf_counter() + timeout
+        while time.perf_counter() < end and not cond():
+            ex.spin_once(timeout_sec=0.0005)
+        if not cond():
+            raise RuntimeError("timed out")
+
+    def answer(publish, tool_id, speed):
+        n = len(recs)
+        t = time.perf_counter()
+        publish()
+        spin_until(lambda: any(m.tool_id == tool_id and m.spindle_speed_rpm == speed for _, m in recs[n:]))
+        return next(ts for ts, m in recs[n:] if m.tool_id == tool_id and m.spindle_speed_rpm == speed) - t
+
+    def recording(on: bool):
+        fut = clients["start" if on else "stop"].call_async(Trigger.Request())
+        spin_until(fut.done)
+
+    out = {"on": {"tool_change_s": [], "new_speed_s": []}, "off": {"tool_change_s": [], "new_speed_s": []}}
+    try:
+        spin_until(lambda: speed_pub.get_subscription_count() and all(c.service_is_ready() for c in clients.values()))
+        speed = 12000.0
+        answer(lambda: speed_pub.publish(Float64(data=speed)), "T1", speed)
+        spin_until(node.idle)  # the library's lobes are precomputed
+        answer(lambda: tool_pub.publish(ToolChange(tool_id="T2")), "T2", speed)
+        answer(lambda: tool_pub.publish(ToolChange(tool_id="T1")), "T1", speed)
+        tool = "T1"
+        for i in range(repeats):
+            for mode in (("on", "off") if i % 2 else ("off", "on")):
+                recording(mode == "on")
+                tool = "T2" if tool == "T1" else "T1"
+                out[mode]["tool_change_s"].append(answer(lambda: tool_pub.publish(ToolChange(tool_id=tool)), tool, speed))
+                speed = 12000.0 + 37.0 * (len(out["on"]["new_speed_s"]) + len(out["off"]["new_speed_s"]) + 1)
+                out[mode]["new_speed_s"].append(answer(lambda: speed_pub.publish(Float64(data=speed)), tool, speed))
+        recording(True)
+        out["messages_recorded"] = node._recorder.messages_written if node._recorder else 0
+    finally:
+        ex.shutdown()
+        node.close()
+        node.destroy_node()
+        probe.destroy_node()
+        rclpy.shutdown(context=ctx)
+    return out
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="fewer messages, shorter kill test")
@@ -228,22 +309,16 @@ def main(argv=None) -> int:
             rows.append(("replay --mode verify", "skipped", str(exc), ""))
     if not args.no_node:
         try:
-            sys.path.insert(0, str(ROOT / "bench"))
-            import bench_node
-
-            from rotor_dynamics_ros.demo import claim_domain_id
-
-            os.environ["ROS_DOMAIN_ID"] = str(claim_domain_id())
-
             with tempfile.TemporaryDirectory() as tmp:
-                sessions = {("on" if r else "off"): bench_node.run_session(r, 5, Path(tmp) / f"rec_{r}")
-                            for r in (False, True)}
-            result["node_latency"] = sessions
-            for key in sorted(k for k, v in sessions["off"].items() if isinstance(v, list) and v):
-                off, on = statistics.median(sessions["off"][key]), statistics.median(sessions["on"][key])
-                rows.append((f"node {key} median", f"off {1e3 * off:.1f} ms", f"on {1e3 * on:.1f} ms",
-                             f"on/off x{on / off:.2f}"))
-        except Exception as exc:  # the node or its dependencies are not there yet
+                lat = node_latency_on_off(Path(tmp), repeats=6 if args.quick else 20)
+            result["node_latency"] = lat
+            for key in ("tool_change_s", "new_speed_s"):
+                off, on = statistics.median(lat["off"][key]), statistics.median(lat["on"][key])
+                rows.append((f"node {key[:-2]} -> recommendation, median", f"off {1e3 * off:.1f} ms",
+                             f"on {1e3 * on:.1f} ms", f"on/off x{on / off:.2f} (n={len(lat['on'][key])} each, "
+                             f"interleaved)"))
+            rows.append(("  messages recorded during the on phases", str(lat["messages_recorded"]), "", ""))
+        except ImportError as exc:  # the node or its dependencies are not there yet
             result["node_latency"] = {"skipped": f"{type(exc).__name__}: {exc}"}
             rows.append(("node latency on/off", "skipped", f"{type(exc).__name__}: {exc}"[:60], ""))
     width = [max(len(str(r[i])) for r in rows) for i in range(4)]
