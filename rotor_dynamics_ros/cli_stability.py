@@ -65,8 +65,8 @@ def _common(p, speed_range_required: bool = True) -> None:
     p.add_argument("--fmax", type=float, default=4500.0, help="model FRF: highest frequency, Hz (4500)")
     p.add_argument("--df", type=float, default=2.0,
                    help="model FRF: base frequency step, Hz (default 2), refined where lobes jump")
-    p.add_argument("--lobe-tol", type=float, default=0.02,
-                   help="model FRF: refine until consecutive lobe points differ < this (default 0.02)")
+    p.add_argument("--lobe-tol", type=float, default=0.05,
+                   help="model FRF: refine until consecutive lobe points differ < this (default 0.05)")
     p.add_argument("--method", choices=("analytical", "exact", "fem"), default="analytical")
     p.add_argument("--frf-speed-step", type=float, default=rec.DEFAULT_FRF_SPEED_STEP_RPM,
                    help="model input: FRF speed-node spacing, rpm (default 2500)")

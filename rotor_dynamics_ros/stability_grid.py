@@ -85,7 +85,7 @@ def unresolved_intervals(frequency_hz, H, cutting, tol: float = 0.01, depth_cap_
     return np.flatnonzero(bad) + offset, lobes
 
 
-def refine_for_lobes(frf_at_frequencies, frequency_hz, cutting, tol: float = 0.01, max_rounds: int = 10,
+def refine_for_lobes(frf_at_frequencies, frequency_hz, cutting, tol: float = 0.05, max_rounds: int = 10,
                      min_step_hz: float = 0.002, max_points: int = 40000):
     """Bisect the frequency intervals where the lobes jump (unresolved_intervals) until none is left.
 
