@@ -27,7 +27,9 @@ from diagnostic_msgs.msg import DiagnosticArray  # noqa: E402
 from rclpy.context import Context  # noqa: E402
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
-from rotor_dynamics_msgs.msg import CuttingRecommendation, StabilityLobes, ToolChange, ToolSegment  # noqa: E402
+from rotor_dynamics_msgs.msg import (  # noqa: E402
+    CuttingRecommendation, StabilityLobes, ToolChange, ToolSegment, ToolTipFrf,
+)
 from std_msgs.msg import Float64  # noqa: E402
 
 from rotor_dynamics_ros.demo import claim_domain_id  # noqa: E402
@@ -41,7 +43,9 @@ BUDGET_TOOL_S, BUDGET_SPEED_S = 0.050, 0.5
 class Probe:
     def __init__(self, ctx):
         self.node = rclpy.create_node("bench_probe", context=ctx)
-        self.recs, self.lobes, self.diag = [], [], []
+        self.recs, self.lobes, self.diag, self.frfs = [], [], [], []
+        self.node.create_subscription(ToolTipFrf, "tool_tip_frf",
+                                      lambda m: self.frfs.append((m.tool_id, m.spindle_speed_rpm)), LATCHED)
         self.node.create_subscription(CuttingRecommendation, "stable_depth",
                                       lambda m: self.recs.append((time.perf_counter(), m)), LATCHED)
         self.node.create_subscription(StabilityLobes, "stability_lobes", self.lobes.append, LATCHED)
@@ -65,6 +69,11 @@ class Probe:
                 if st.name.endswith(": pipeline"):
                     return {kv.key: kv.value for kv in st.values}.get(key)
         return None
+
+    def frf_for(self, speed, tool_id, timeout=30.0):
+        """Wait until the FRF for (speed, tool_id) arrived: the node's worker is then idle."""
+        if not self.spin_until(lambda: (tool_id, speed) in self.frfs, timeout):
+            raise RuntimeError(f"no FRF for {tool_id} at {speed} rpm")
 
     def answer(self, publish, speed, tool_id, timeout=10.0):
         """Latency (s) from publish() to the recommendation for (speed, tool_id)."""
@@ -105,14 +114,25 @@ def run_session(record: bool, repeats: int, workdir: Path) -> dict:
         out["startup_to_library_precomputed_s"] = time.perf_counter() - t_start
         probe.spin_until(lambda: probe.speed.get_subscription_count() and probe.tool.get_subscription_count(), 10)
 
-        new_speed, library_first, library_back = [], [], []
+        new_speed, library_first, library_back, busy = [], [], [], []
         for i in range(repeats):
             speed = 6000.0 + 3917.0 * i + (17.0 if record else 0.0)  # unseen: a spindle build
             new_speed.append(probe.answer(lambda: probe.speed.publish(Float64(data=speed)), speed, "T1"))
+            probe.frf_for(speed, "T1")  # steady state: the spindle has run at this speed for a moment
             # T2 was never used at this speed: its FRF needs one tool coupling (spindle cached), its
             # lobes are precomputed. Changing back to T1 then hits the per-(tool, speed) result cache.
             library_first.append(probe.answer(lambda: probe.tool.publish(ToolChange(tool_id="T2")), speed, "T2"))
+            probe.frf_for(speed, "T2")
             library_back.append(probe.answer(lambda: probe.tool.publish(ToolChange(tool_id="T1")), speed, "T1"))
+            probe.frf_for(speed, "T1")
+        for i in range(max(2, repeats // 2)):  # a tool change while the worker still computes an FRF
+            s2 = 7000.0 + 3917.0 * i + (17.0 if record else 0.0)
+            probe.answer(lambda: probe.speed.publish(Float64(data=s2)), s2, "T1")
+            busy.append(probe.answer(lambda: probe.tool.publish(ToolChange(tool_id="T2")), s2, "T2"))
+            probe.frf_for(s2, "T2")
+            probe.answer(lambda: probe.tool.publish(ToolChange(tool_id="T1")), s2, "T1")
+            probe.frf_for(s2, "T1")
+            speed = s2
         unseen_tool = []
         for i in range(max(2, repeats // 2)):  # a tool never seen before: its whole speed-dependent boundary
             msg = custom_tool(i + (100 if record else 0))
@@ -131,6 +151,7 @@ def run_session(record: bool, repeats: int, workdir: Path) -> dict:
         burst_done = time.perf_counter() - t0
         probe.spin_until(lambda: False, 0.3)
         out.update(new_speed_s=new_speed, library_tool_change_s=library_first, tool_change_back_s=library_back,
+                   tool_change_worker_busy_s=busy,
                    unseen_tool_change_s=unseen_tool,
                    burst_messages=1000, burst_publish_s=burst_publish, burst_to_last_answer_s=burst_done,
                    burst_recomputations=int(probe.value("computations") or 0) - c0,
@@ -203,6 +224,7 @@ def main(argv=None) -> int:
     rows = [("new speed -> recommendation", "new_speed_s", BUDGET_SPEED_S),
             ("library tool change @ cached speed", "library_tool_change_s", BUDGET_TOOL_S),
             ("change back to the previous tool", "tool_change_back_s", BUDGET_TOOL_S),
+            ("tool change, worker busy with an FRF", "tool_change_worker_busy_s", None),
             ("unseen custom tool @ cached speed", "unseen_tool_change_s", None)]
     table = []
     print(f"{'latency over DDS (probe process -> node process)':<40} {'rec':>4} {'median ms':>10} {'max ms':>9} "

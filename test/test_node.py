@@ -261,3 +261,85 @@ def test_parameter_updates_are_accepted_or_rejected(rig):
     up = Pipeline(load_model(DEFAULT_MODEL_PATH), _settings().validated(milling="up", safety_factor=0.5))
     expected = up.compute(20000.0, "T1").recommendation.recommended_depth_m
     assert spin_until(lambda: probe.depth[-1].recommended_depth_m == pytest.approx(expected, rel=1e-12))
+
+
+def test_session_recording_services_and_independent_read_back(rig, tmp_path):
+    """Every published message lands in the session MCAP as rosbag2 would write it; rosbags (an
+    independent reader) reads it back with the values the probe received."""
+    import json
+    from pathlib import Path
+
+    from mcap.reader import make_reader
+    from rosbags.highlevel import AnyReader
+    from std_srvs.srv import Trigger
+
+    node, probe, spin_until, publish_speed, _ = rig
+    publish_speed(20000.0)
+    _answer_for(probe, spin_until, 20000.0)
+    probe.tool.publish(ToolChange(tool_id="T2"))
+    _answer_for(probe, spin_until, 20000.0, "T2")
+    assert spin_until(node.idle, 30.0)
+
+    def call(name):
+        client = probe.node.create_client(Trigger, f"/rotor_dynamics_node/{name}")
+        assert spin_until(lambda: client.service_is_ready(), 10.0)
+        future = client.call_async(Trigger.Request())
+        assert spin_until(future.done, 10.0)
+        probe.node.destroy_client(client)
+        return future.result()
+
+    path = node._recorder.path
+    res = call("stop_recording")
+    assert res.success and path in res.message
+    assert not call("stop_recording").success  # "not recording"
+
+    with AnyReader([Path(path)]) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+        depth = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages()
+                 if c.topic == "/stable_depth"]
+        frf = [reader.deserialize(raw, c.msgtype) for c, _, raw in reader.messages() if c.topic == "/tool_tip_frf"]
+        types = {c.topic: c.msgtype for c in reader.connections}
+    assert types["/tool_change"] == "rotor_dynamics_msgs/msg/ToolChange"
+    assert counts["/spindle_speed"] >= 1 and counts["/tool_change"] == 1
+    assert counts["/stable_depth"] == len(probe.depth) and counts["/tool_tip_frf"] == len(probe.frf)
+    assert counts["/stability_lobes"] == len(probe.lobes) and counts["/diagnostics"] >= 1
+    assert [(m.tool_id, m.critical_depth_m) for m in depth] == [(m.tool_id, m.critical_depth_m) for m in probe.depth]
+    np.testing.assert_array_equal(frf[-1].hxy_imag, probe.frf[-1].hxy_imag)
+    with open(path, "rb") as f:
+        meta = {m.name: m.metadata for m in make_reader(f).iter_metadata()}
+    session = meta["rotor_dynamics_session"]
+    params = json.loads(session["parameters"])
+    assert params["speed_min_rpm"] == FAST["speed_min_rpm"] and params["safety_factor"] == 0.8
+    assert session["model_yaml"] == load_model(DEFAULT_MODEL_PATH).source_text
+
+    res = call("start_recording")
+    assert res.success and node._recorder.path != path
+    assert not call("start_recording").success  # already recording
+    # the record_enabled parameter does the same
+    assert node.set_parameters([Parameter("record_enabled", value=False)])[0].successful
+    assert not node._recorder.active
+
+
+def test_model_file_change_takes_effect(rig, tmp_path):
+    """A stiffer front/rear bearing (10x kx, ky) raises the rigid-body bearing modes: the FRF changes."""
+    import yaml
+
+    node, probe, spin_until, publish_speed, _ = rig
+    publish_speed(20000.0)
+    old, _ = _answer_for(probe, spin_until, 20000.0)
+    data = yaml.safe_load(open(DEFAULT_MODEL_PATH, encoding="utf-8"))
+    for b in data["spindle"]["bearings"]:
+        b["kx"], b["ky"] = 10 * float(b["kx"]), 10 * float(b["ky"])  # YAML 1.1 reads 5.5e7 as a string
+        b.pop("speed_table", None)
+    stiff = tmp_path / "stiff.yaml"
+    stiff.write_text(yaml.safe_dump(data), encoding="utf-8")
+    n = len(probe.frf)
+    res = node.set_parameters([Parameter("model_file", value=str(stiff))])[0]
+    assert res.successful, res.reason
+    assert spin_until(lambda: len(probe.frf) > n, 60.0)
+    new = probe.frf[-1]
+    _, H_old = frf_from_message(old)
+    _, H_new = frf_from_message(new)
+    # quasi-static compliance drops with stiffer bearings (they carry part of it)
+    assert abs(H_new[0, 0, 0]) < abs(H_old[0, 0, 0])
+    assert node.model_file == str(stiff)
