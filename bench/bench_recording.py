@@ -289,7 +289,7 @@ def main(argv=None) -> int:
         rows.append(("kill -9 at 1000 msg/s, flush 1 s", f"lost {[k['lost'] for k in kills]} msgs",
                      f"worst {worst['lost_ms_of_recording']:.0f} ms of recording", "after mcap-recover"))
         try:
-            from rotor_dynamics_ros.replay import verify
+            from rotor_dynamics_ros.replay_verify import verify
 
             t = time.perf_counter()
             path = verify_session(tmp / "verify", 10_000)

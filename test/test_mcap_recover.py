@@ -210,7 +210,7 @@ def test_kill9_of_the_real_node_then_recover_and_verify(tmp_path, ros_context):
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
     from rotor_dynamics_msgs.msg import CuttingRecommendation
 
-    from rotor_dynamics_ros.replay import verify
+    from rotor_dynamics_ros.replay_verify import verify
 
     sessions = tmp_path / "sessions"
     fast = {"speed_min_rpm": 10000.0, "speed_max_rpm": 30000.0, "frf_speed_step_rpm": 5000.0,

@@ -293,7 +293,7 @@ def node_session(ros_domain_id, tmp_path_factory):
 
 
 def test_verify_passes_on_the_unchanged_model(node_session, capsys):
-    from rotor_dynamics_ros.replay import verify
+    from rotor_dynamics_ros.replay_verify import verify
 
     report = verify(node_session["path"], progress=False)
     print(report.table())

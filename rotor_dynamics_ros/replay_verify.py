@@ -1,0 +1,192 @@
+"""`replay --mode verify`: recompute every recorded output of a session and compare (no DDS).
+
+The recorded inputs are walked in log-time order; ToolChange messages with segments define custom
+tools; each recorded ToolTipFrf / CuttingRecommendation is recomputed with `Pipeline` (the node's
+computation) from its `tool_id` and `spindle_speed_rpm`, each StabilityLobes from its `tool_id`, and
+turned into a message with the node's own conversions, then compared field by field.
+"""
+from __future__ import annotations
+
+import dataclasses
+import json
+import time
+
+import numpy as np
+
+from rotor_dynamics_ros.recording import SESSION_METADATA_NAME
+from rotor_dynamics_ros.replay import INPUT_TYPES, OUTPUT_TYPES, ReplayError, Session, _Progress, message_class
+
+def compare_fields(recorded, expected, rtol: float, atol: float = 0.0):
+    """Field-by-field comparison of two messages of one type (the header is skipped).
+
+    Yields ``(field, max_abs_diff, scale, ok, detail)``; numbers are compared as
+    ``max|a - b| <= atol + rtol * max|b|`` over the field (an array's scale is its largest magnitude,
+    because FRF components cross zero), NaN equals NaN, strings and lengths must match exactly.
+    ``detail`` shows the recorded and recomputed values where they differ most.
+    """
+    for name, type_name in expected.get_fields_and_field_types().items():
+        if name == "header":
+            continue
+        a, b = getattr(recorded, name), getattr(expected, name)
+        if type_name == "string" or "/" in type_name:
+            yield name, 0.0 if a == b else float("inf"), 0.0, a == b, f"recorded {a!r}, recomputed {b!r}"
+            continue
+        a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+        if a.shape != b.shape:
+            yield name, float("inf"), 0.0, False, f"recorded length {a.size}, recomputed {b.size}"
+            continue
+        same = (a == b) | (np.isnan(a) & np.isnan(b))
+        diff = np.where(same, 0.0, np.abs(a - b))
+        diff = np.where(np.isnan(diff), np.inf, diff)
+        k = int(np.argmax(diff)) if diff.size else 0
+        worst = float(diff.flat[k]) if diff.size else 0.0
+        finite = b[np.isfinite(b)]
+        scale = float(np.abs(finite).max()) if finite.size else 0.0
+        at = f"[{k}] " if a.ndim else ""
+        detail = f"{at}recorded {a.flat[k]:.6g}, recomputed {b.flat[k]:.6g}" if diff.size else ""
+        yield name, worst, scale, worst <= atol + rtol * scale, detail
+
+
+class VerifyReport:
+    """Per (topic, field): messages compared, largest difference, largest relative difference, failures."""
+
+    def __init__(self, rtol: float):
+        self.rtol = rtol
+        self.rows: dict[tuple, list] = {}  # (topic, field) -> [n, max_abs, max_rel, failures, first_bad]
+        self.inputs = {"spindle_speed": 0, "tool_change": 0, "custom_tools": 0, "rejected": 0}
+        self.outputs = 0
+        self.messages = 0
+        self.seconds = 0.0
+        self.compute_seconds = 0.0  # of which in Pipeline (recomputing the outputs)
+
+    def add(self, topic, field, worst, scale, ok, where) -> None:
+        row = self.rows.setdefault((topic, field), [0, 0.0, 0.0, 0, ""])
+        rel = worst / scale if scale > 0 else (0.0 if worst == 0 else float("inf"))
+        row[0] += 1
+        row[1], row[2] = max(row[1], worst), max(row[2], rel)
+        if not ok:
+            row[3] += 1
+            row[4] = row[4] or where
+
+    @property
+    def ok(self) -> bool:
+        return self.outputs > 0 and all(r[3] == 0 for r in self.rows.values())
+
+    def table(self) -> str:
+        lines = [f"verify: {self.messages} messages ({self.inputs['spindle_speed']} spindle_speed, "
+                 f"{self.inputs['tool_change']} tool_change with {self.inputs['custom_tools']} custom tools, "
+                 f"{self.inputs['rejected']} rejected inputs; {self.outputs} outputs recomputed) in "
+                 f"{self.seconds:.2f} s ({self.messages / max(self.seconds, 1e-9):.0f} messages/s; "
+                 f"{self.compute_seconds:.2f} s of it recomputing)",
+                 f"{'topic':<18} {'field':<21} {'failed':>11} {'max |diff|':>10} {'max rel':>8} "
+                 f"{'rtol':>6}  status  first failure"]
+        for (topic, field), (n, worst, rel, bad, where) in sorted(self.rows.items()):
+            if worst == 0 and not bad:
+                continue
+            lines.append(f"{topic:<18} {field:<21} {f'{bad}/{n}':>11} {worst:>10.3e} {rel:>8.2e} {self.rtol:>6.0e}  "
+                         f"{'FAIL' if bad else 'ok':<6}  {where}")
+        if len(lines) == 2:
+            lines.append("(every compared field is identical)")
+        if self.outputs == 0:
+            lines.append("problem: the output channels hold no messages: nothing to verify")
+        lines.append("verify: PASS" if self.ok else "verify: FAIL")
+        return "\n".join(lines)
+
+
+def verify(path, *, model_path=None, rtol: float = 1e-6, progress: bool = True) -> VerifyReport:
+    """Recompute every recorded output of ``path`` with ``Pipeline`` and compare (no DDS)."""
+    if not rtol >= 0:
+        raise ReplayError(f"--rtol: must be >= 0, got {rtol!r}")
+    t_start = time.perf_counter()
+    report = VerifyReport(rtol)
+    with Session(path) as session:
+        inputs = session.topic_ids(INPUT_TYPES)
+        outputs = session.topic_ids(OUTPUT_TYPES)
+        if not outputs:
+            raise ReplayError(f"{path}: no recorded outputs to verify (ToolTipFrf, CuttingRecommendation, "
+                              f"StabilityLobes); it has: {session.describe()}")
+        from rclpy.serialization import deserialize_message
+
+        from rotor_dynamics_ros import conversions
+        from rotor_dynamics_ros.model import load_model, parse_model
+        from rotor_dynamics_ros.pipeline import Pipeline, Settings, check_speed
+
+        config = session.session_config()
+        if config is None and model_path is None:
+            raise ReplayError(f"{path}: no {SESSION_METADATA_NAME!r} metadata record (not recorded by "
+                              f"rotor_dynamics_node); pass --model to verify against a model")
+        config = config or {}
+        try:
+            params = json.loads(config.get("parameters") or "{}")
+        except ValueError as exc:
+            raise ReplayError(f"{path}: metadata parameters: not valid JSON: {exc}") from None
+        names = {f.name for f in dataclasses.fields(Settings)}
+        settings = Settings().validated(**{k: v for k, v in params.items() if k in names})
+        model = (load_model(model_path) if model_path else
+                 parse_model(config.get("model_yaml", ""), source=f"{path}: recorded model_yaml"))
+        pipeline = Pipeline(model, settings)
+        classes = {t: message_class(t) for _, t in {**inputs, **outputs}.values()}
+        custom: dict = {}  # tool id -> Tool defined by a recorded ToolChange
+        results: dict = {}  # (tool, speed) -> PipelineResult; the three outputs of one computation share it
+        ids = set(inputs) | set(outputs)
+        bar = _Progress(sum(session.counts.get(i, 0) for i in ids), f"verify {path}", progress)
+        t0 = None
+        for channel, type_name, message in session.messages(ids):
+            report.messages += 1
+            bar.update(report.messages)
+            msg = deserialize_message(message.data, classes[type_name])
+            if type_name == INPUT_TYPES[0]:
+                report.inputs["spindle_speed"] += 1
+                try:
+                    check_speed(msg.data)
+                except ValueError:
+                    report.inputs["rejected"] += 1
+                continue
+            if type_name == INPUT_TYPES[1]:
+                report.inputs["tool_change"] += 1
+                try:
+                    tool = conversions.tool_from_message(msg, model)
+                except ValueError:
+                    report.inputs["rejected"] += 1
+                    continue
+                if len(msg.segments):
+                    custom[tool.id] = tool
+                    report.inputs["custom_tools"] += 1
+                continue
+            report.outputs += 1
+            t0 = message.log_time if t0 is None else t0
+            speed = getattr(msg, "spindle_speed_rpm", None)
+            where = (f"t=+{(message.log_time - t0) * 1e-9:.3f} s, tool {msg.tool_id!r}"
+                     + (f" at {speed:g} rpm" if isinstance(speed, float) else ""))
+            try:
+                tool = custom.get(msg.tool_id) or pipeline.resolve_tool(msg.tool_id)
+                t_compute = time.perf_counter()
+                expected = _recompute(pipeline, results, tool, msg, type_name, conversions)
+                report.compute_seconds += time.perf_counter() - t_compute
+            except ValueError as exc:
+                report.add(channel.topic, "(recompute)", float("inf"), 0.0, False, f"{where}: {exc}")
+                continue
+            for field, worst, scale, ok, detail in compare_fields(msg, expected, rtol):
+                report.add(channel.topic, field, worst, scale, ok, f"{where}: {detail}")
+        bar.update(report.messages, final=True)
+    report.seconds = time.perf_counter() - t_start
+    return report
+
+
+def _recompute(pipeline, results, tool, msg, type_name, conversions):
+    """The message the node would have published for this recorded output."""
+    s = pipeline.settings
+    if type_name.endswith("/StabilityLobes"):  # depends on the tool and settings only, not the speed
+        cutting = pipeline.cutting_conditions(tool)
+        return conversions.lobes_to_message(tool.id, pipeline.boundary(tool, cutting), cutting)
+    key = (tool, float(msg.spindle_speed_rpm))
+    result = results.get(key)
+    if result is None:
+        if len(results) > 16:
+            results.clear()
+        result = results[key] = pipeline.compute(msg.spindle_speed_rpm, tool)
+    if type_name.endswith("/ToolTipFrf"):
+        return conversions.frf_to_message(result.frf)
+    return conversions.recommendation_to_message(
+        tool.id, result.recommendation, speed_min_rpm=s.speed_min_rpm, speed_max_rpm=s.speed_max_rpm,
+        feed_angle_deg=s.feed_angle_deg)
