@@ -18,6 +18,8 @@ from rotor_dynamics_ros import stability as st
 from rotor_dynamics_ros.stability_grid import refine_for_lobes, resolution_notes
 
 BOUNDARY_HEADER = "speed_rpm,depth_limit_m,chatter_frequency_hz,lobe"
+# 5000 rpm nodes: interpolation within 0.35 % of per-speed FRFs on the default model (docs/stability.md)
+CLI_FRF_SPEED_STEP_RPM = 5000.0
 
 
 def register(subparsers) -> None:
@@ -67,9 +69,10 @@ def _common(p, speed_range_required: bool = True) -> None:
                    help="model FRF: base frequency step, Hz (default 2), refined where lobes jump")
     p.add_argument("--lobe-tol", type=float, default=0.05,
                    help="model FRF: refine until consecutive lobe points differ < this (default 0.05)")
-    p.add_argument("--method", choices=("analytical", "exact", "fem"), default="analytical")
-    p.add_argument("--frf-speed-step", type=float, default=rec.DEFAULT_FRF_SPEED_STEP_RPM,
-                   help="model input: FRF speed-node spacing, rpm (default 2500)")
+    p.add_argument("--method", choices=("analytical", "exact", "fem"), default="exact",
+                   help="model FRF method (default exact: same FRF as analytical within 2e-4, 4x faster here)")
+    p.add_argument("--frf-speed-step", type=float, default=CLI_FRF_SPEED_STEP_RPM,
+                   help=f"model input: FRF speed-node spacing, rpm (default {CLI_FRF_SPEED_STEP_RPM:g})")
     p.add_argument("--rtol", type=float, default=None,
                    help="model input: refine the speed nodes until interpolation changes < RTOL (e.g. 0.01)")
 
