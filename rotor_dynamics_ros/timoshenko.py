@@ -231,26 +231,22 @@ def segment_t(sec: Section, omega: np.ndarray, Omega: float, method: str = "anal
     """segment_receptance in frequency-last layout (8, 8, n) from a Section; omega (n,) rad/s,
     Omega rad/s. NaN where omega == 0."""
     pos = omega > 0
-    n = omega.size
     if np.all(pos):
-        xx, xy = _blocks_t(sec, omega, Omega, method, n_modes, residual)
-        return station_t(xx, xy)
-    Rxx = np.full((4, 4, n), np.nan, dtype=complex)
-    Rxy = np.full((4, 4, n), np.nan, dtype=complex)
+        return _station_blocks(sec, omega, Omega, method, n_modes, residual)
+    out = np.full((8, 8, omega.size), np.nan, dtype=complex)
     if np.any(pos):
-        xx, xy = _blocks_t(sec, omega[pos], Omega, method, n_modes, residual)
-        Rxx[:, :, pos], Rxy[:, :, pos] = xx, xy
-    return station_t(Rxx, Rxy)
+        out[:, :, pos] = _station_blocks(sec, omega[pos], Omega, method, n_modes, residual)
+    return out
 
 
-def _blocks_t(sec, w, Omega, method, n_modes, residual):
+def _station_blocks(sec, w, Omega, method, n_modes, residual):
     if method == "exact":
         xx, xy = _exact_blocks(sec, w, Omega, sec.loss_factor)
-        return to_t(xx), to_t(xy)
+        return station_t(to_t(xx), to_t(xy))
     from . import timoshenko_modes as _modes
 
     w_hi = max(_W_HI_FACTOR * float(w.max()), 2.0 * math.pi * 2000.0)
-    return _modes.modal_blocks(sec, w, Omega, n_modes, w_hi, residual)
+    return _modes.modal_station(sec, w, Omega, n_modes, w_hi, residual)
 
 
 def segment_static_stiffness(segment, material) -> np.ndarray:

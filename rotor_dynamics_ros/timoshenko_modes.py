@@ -29,7 +29,8 @@ import numpy as np
 from .timoshenko import Section, _planar_end_matrices, _planar_exact
 
 __all__ = ["FamilyModes", "family_modes", "modal_blocks", "tail_coefficients", "cutoff",
-           "damped_poles", "damped_modes"]
+           "damped_poles", "damped_modes",
+           "modal_station"]
 
 _N_SCAN = 800  # scan points per family; roots of one family are >= several hundred Hz apart
 _N_ILLINOIS = 30
@@ -319,9 +320,28 @@ def _family_terms(fam: FamilyModes, w, gamma, skip_nutation, poles=None):
     return shapes, wr[:, None] * inv, (1j * w)[None, :] * inv
 
 
-def _combine(xx_terms, xy_terms, n):
-    """R_xx, R_xy (4, 4, n) from lists of (shapes (m, 16), g (m, n)) with one real matrix product:
-    the 16 planar entries are real combinations of the complex frequency functions g."""
+def _station_maps():
+    """(64, 16) ±1 maps from planar R_xx and R_xy entries [U1, Ψ1, U2, Ψ2]² to the station-order
+    8×8 (row-major), with the y–z plane's Ψ = −θx sign folded in."""
+    Mxx, Mxy = np.zeros((64, 16)), np.zeros((64, 16))
+    sgn = lambda k: -1.0 if k == 1 else 1.0  # noqa: E731  (y plane: Ψ = −θx)
+    for a in range(4):
+        for b in range(4):
+            (ea, ka), (eb, kb), ab = divmod(a, 2), divmod(b, 2), 4 * a + b
+            Mxx[8 * (4 * ea + ka) + 4 * eb + kb, ab] = 1.0  # x–z plane
+            Mxx[8 * (4 * ea + 2 + ka) + 4 * eb + 2 + kb, ab] = sgn(ka) * sgn(kb)  # y–z plane
+            Mxy[8 * (4 * ea + ka) + 4 * eb + 2 + kb, ab] = sgn(kb)  # x response, y load
+            Mxy[8 * (4 * ea + 2 + ka) + 4 * eb + kb, ab] = -sgn(ka)  # R_yx = −R_xy
+    return Mxx, Mxy
+
+
+_MXX, _MXY = _station_maps()
+
+
+def _combine(xx_terms, xy_terms, n, station=False):
+    """Sum the terms [(shapes (m, 16), g (m, n))] into R_xx, R_xy (4, 4, n) or, with station=True,
+    straight into the station-order (8, 8, n) receptance: one real matrix product, since every
+    entry is a real combination of the complex frequency functions g."""
     P = np.zeros((32, sum(s.shape[0] for s, _ in xx_terms) + sum(s.shape[0] for s, _ in xy_terms)))
     G = np.empty((P.shape[1], n), dtype=complex)
     col = 0
@@ -331,6 +351,9 @@ def _combine(xx_terms, xy_terms, n):
             P[row:row + 16, col:col + m] = shapes.T
             G[col:col + m] = g
             col += m
+    if station:
+        P = _MXX @ P[:16] + _MXY @ P[16:]
+        return (P @ G.view(float)).view(complex).reshape(8, 8, n)
     out = (P @ G.view(float)).view(complex)  # (32, n): real P times (re, im) pairs of G
     return out[:16].reshape(4, 4, n), out[16:].reshape(4, 4, n)
 
@@ -397,7 +420,12 @@ def modal_blocks(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi: float
     return _modal(sec, w, Omega, n_modes, w_hi, residual)
 
 
-def _modal(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi, residual: bool):
+def modal_station(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi: float, residual: bool):
+    """The modal sum as the station-order segment receptance (8, 8, n), frequency last."""
+    return _modal(sec, w, Omega, n_modes, w_hi, residual, station=True)
+
+
+def _modal(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi, residual: bool, station=False):
     gam = sec.loss_factor
     Oa = abs(float(Omega))
     sgn = -1.0 if Omega < 0 else 1.0
@@ -437,4 +465,4 @@ def _modal(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi, residual: b
     if residual:
         rx, ry = _residual_terms(sec, Omega, n_modes, None if n_modes is not None else w_hi, w)
         xx.append(rx), xy.append(ry)
-    return _combine(xx, xy, w.size)
+    return _combine(xx, xy, w.size, station)
