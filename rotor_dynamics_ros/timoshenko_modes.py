@@ -90,12 +90,13 @@ def _char_matrix(sec: Section, w: np.ndarray, spin: float, damped: bool = False)
     L = sec.length
     al, be, lam, de = (_alpha_beta_damped if damped else _alpha_beta)(sec, w, spin)
     E, sa, ca = np.exp(-be * L), np.sin(al * L), np.cos(al * L)
-    z = np.zeros_like(w)
-    B = np.empty((w.size, 4, 4), dtype=complex if damped else float)
-    B[:, 0] = np.stack([al - lam, z, de - be, (be - de) * E], -1) * L
-    B[:, 1] = np.stack([z, -lam * al, de * be, de * be * E], -1) * L * L
-    B[:, 2] = np.stack([(al - lam) * ca, (lam - al) * sa, (de - be) * E, be - de], -1) * L
-    B[:, 3] = np.stack([-lam * al * sa, -lam * al * ca, de * be * E, de * be], -1) * L * L
+    B = np.zeros((w.size, 4, 4), dtype=complex if damped else float)
+    L2 = L * L
+    v_a, v_b, m_a, m_b = (al - lam) * L, (de - be) * L, lam * al * L2, de * be * L2
+    B[:, 0, 0], B[:, 0, 2], B[:, 0, 3] = v_a, v_b, -v_b * E
+    B[:, 1, 1], B[:, 1, 2], B[:, 1, 3] = -m_a, m_b, m_b * E
+    B[:, 2, 0], B[:, 2, 1], B[:, 2, 2], B[:, 2, 3] = v_a * ca, -v_a * sa, v_b * E, -v_b
+    B[:, 3, 0], B[:, 3, 1], B[:, 3, 2], B[:, 3, 3] = -m_a * sa, -m_a * ca, m_b * E, m_b
     return B
 
 
@@ -115,7 +116,7 @@ def _refine(sec, spin, lo, hi):
         a, fa = np.where(left, m, a), np.where(left, fm, fa)
         b, fb = np.where(left, b, m), np.where(left, fb, fm)
     for _ in range(_N_ILLINOIS):
-        done = np.abs(b - a) <= 1e-14 * np.abs(b)
+        done = np.abs(b - a) <= 1e-12 * np.abs(b)
         if np.all(done):
             break
         x = np.where(done, b, b - fb * (b - a) / np.where(fb == fa, 1.0, fb - fa))
