@@ -183,7 +183,8 @@ def node_latency_on_off(workdir: Path, repeats: int) -> dict:
     domain). Recording is switched with the node's own ~/stop_recording and ~/start_recording
     services between measurements, so both modes see the same caches and the same machine load.
     Measured: a library tool change at a cached speed (T1 <-> T2) and a new speed (its FRF: one
-    spindle build at that speed, lobes cached), publish to CuttingRecommendation arrival.
+    spindle build at that speed, lobes cached), publish to CuttingRecommendation arrival, each from a
+    quiet start (node idle, 50 ms settle), so the difference is what recording adds to a request.
     """
     import rclpy
     from rclpy.context import Context
@@ -220,6 +221,10 @@ def node_latency_on_off(workdir: Path, repeats: int) -> dict:
             raise RuntimeError("timed out")
 
     def answer(publish, tool_id, speed):
+        # start from quiescence: the node idle and the recorder's queue written, in both modes
+        spin_until(node.idle)
+        settle = time.perf_counter() + 0.05
+        spin_until(lambda: time.perf_counter() > settle)
         n = len(recs)
         t = time.perf_counter()
         publish()
@@ -261,52 +266,54 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--quick", action="store_true", help="fewer messages, shorter kill test")
     ap.add_argument("--no-node", action="store_true", help="skip the on/off latency with the real node")
+    ap.add_argument("--only-node", action="store_true", help="only the on/off latency with the real node")
     ap.add_argument("--out", default=str(ROOT / "bench" / "results" / "recording.json"))
     args = ap.parse_args(argv)
     n_small, n_large = (20_000, 30) if args.quick else (100_000, 150)
     rows, result = [], {"machine": {"python": platform.python_version(), "cpus": os.cpu_count()}}
-    with tempfile.TemporaryDirectory() as tmp:
-        tmp = Path(tmp)
-        small = serialize_message(Float64(data=12345.0))
-        large = frf_payload()
-        for label, type_name, payload, n in (("Float64", "std_msgs/msg/Float64", small, n_small),
-                                             ("ToolTipFrf 9x9001", "rotor_dynamics_msgs/msg/ToolTipFrf", large, n_large)):
-            ours = time_recorder(tmp / label.split()[0], type_name, payload, n)
-            bare = time_bare_writer(tmp / f"bare_{label.split()[0]}.mcap", payload, n)
-            ratio = bare["seconds"] and ours["seconds"] / bare["seconds"]
-            result[f"record_{label.split()[0]}"] = {"messages": n, "bytes_each": len(payload), "recorder": ours,
-                                                    "bare_writer": bare, "time_ratio_recorder_over_bare": ratio}
-            rows.append((f"record {label} ({len(payload)} B)", f"{ours['messages_per_s']:,.0f} msg/s",
-                         f"{ours['mb_per_s']:.0f} MB/s", f"x{ratio:.2f} of bare mcap Writer time"))
-            rows.append((f"  caller time per write(), {label}",
-                         f"median {ours['call_median_us']:.1f} us", f"p99 {ours['call_p99_us']:.0f} us",
-                         f"bare add_message: median {bare['call_median_us']:.1f} us, p99 {bare['call_p99_us']:.0f} us, "
-                         f"max {bare['call_max_us']:.0f} us"))
-        # the kill lands at different phases of the 1 s flush period
-        kills = [kill9_loss(tmp / f"kill{i}", 1.5 + phase) for i, phase in enumerate((0.1, 0.5, 0.95))]
-        result["kill9"] = kills
-        worst = max(kills, key=lambda k: k["lost"])
-        rows.append(("kill -9 at 1000 msg/s, flush 1 s", f"lost {[k['lost'] for k in kills]} msgs",
-                     f"worst {worst['lost_ms_of_recording']:.0f} ms of recording", "after mcap-recover"))
-        try:
-            from rotor_dynamics_ros.replay_verify import verify
+    if not args.only_node:
+        with tempfile.TemporaryDirectory() as tmp:
+            tmp = Path(tmp)
+            small = serialize_message(Float64(data=12345.0))
+            large = frf_payload()
+            for label, type_name, payload, n in (("Float64", "std_msgs/msg/Float64", small, n_small),
+                                                 ("ToolTipFrf 9x9001", "rotor_dynamics_msgs/msg/ToolTipFrf", large, n_large)):
+                ours = time_recorder(tmp / label.split()[0], type_name, payload, n)
+                bare = time_bare_writer(tmp / f"bare_{label.split()[0]}.mcap", payload, n)
+                ratio = bare["seconds"] and ours["seconds"] / bare["seconds"]
+                result[f"record_{label.split()[0]}"] = {"messages": n, "bytes_each": len(payload), "recorder": ours,
+                                                        "bare_writer": bare, "time_ratio_recorder_over_bare": ratio}
+                rows.append((f"record {label} ({len(payload)} B)", f"{ours['messages_per_s']:,.0f} msg/s",
+                             f"{ours['mb_per_s']:.0f} MB/s", f"x{ratio:.2f} of bare mcap Writer time"))
+                rows.append((f"  caller time per write(), {label}",
+                             f"median {ours['call_median_us']:.1f} us", f"p99 {ours['call_p99_us']:.0f} us",
+                             f"bare add_message: median {bare['call_median_us']:.1f} us, p99 {bare['call_p99_us']:.0f} us, "
+                             f"max {bare['call_max_us']:.0f} us"))
+            # the kill lands at different phases of the 1 s flush period
+            kills = [kill9_loss(tmp / f"kill{i}", 1.5 + phase) for i, phase in enumerate((0.1, 0.5, 0.95))]
+            result["kill9"] = kills
+            worst = max(kills, key=lambda k: k["lost"])
+            rows.append(("kill -9 at 1000 msg/s, flush 1 s", f"lost {[k['lost'] for k in kills]} msgs",
+                         f"worst {worst['lost_ms_of_recording']:.0f} ms of recording", "after mcap-recover"))
+            try:
+                from rotor_dynamics_ros.replay_verify import verify
 
-            t = time.perf_counter()
-            path = verify_session(tmp / "verify", 10_000)
-            make_s = time.perf_counter() - t
-            report = verify(path, progress=False)
-            io_s = report.seconds - report.compute_seconds
-            result["verify"] = {"messages": report.messages, "outputs": report.outputs, "seconds": report.seconds,
-                                "compute_seconds": report.compute_seconds,
-                                "messages_per_s": report.messages / report.seconds,
-                                "messages_per_s_without_recompute": report.messages / io_s, "ok": report.ok,
-                                "session_build_s": make_s}
-            rows.append(("replay --mode verify, 10 000 speeds", f"{report.messages / report.seconds:,.0f} msg/s",
-                         f"{report.messages} msgs, {report.outputs} outputs, {report.compute_seconds:.1f} s in "
-                         f"Pipeline ({report.messages / io_s:,.0f} msg/s without)", "PASS" if report.ok else "FAIL"))
-        except ImportError as exc:
-            result["verify"] = {"skipped": str(exc)}
-            rows.append(("replay --mode verify", "skipped", str(exc), ""))
+                t = time.perf_counter()
+                path = verify_session(tmp / "verify", 10_000)
+                make_s = time.perf_counter() - t
+                report = verify(path, progress=False)
+                io_s = report.seconds - report.compute_seconds
+                result["verify"] = {"messages": report.messages, "outputs": report.outputs, "seconds": report.seconds,
+                                    "compute_seconds": report.compute_seconds,
+                                    "messages_per_s": report.messages / report.seconds,
+                                    "messages_per_s_without_recompute": report.messages / io_s, "ok": report.ok,
+                                    "session_build_s": make_s}
+                rows.append(("replay --mode verify, 10 000 speeds", f"{report.messages / report.seconds:,.0f} msg/s",
+                             f"{report.messages} msgs, {report.outputs} outputs, {report.compute_seconds:.1f} s in "
+                             f"Pipeline ({report.messages / io_s:,.0f} msg/s without)", "PASS" if report.ok else "FAIL"))
+            except ImportError as exc:
+                result["verify"] = {"skipped": str(exc)}
+                rows.append(("replay --mode verify", "skipped", str(exc), ""))
     if not args.no_node:
         try:
             with tempfile.TemporaryDirectory() as tmp:
