@@ -252,6 +252,22 @@ class Pipeline:
         except ValueError:
             return False
 
+    def cached_recommendation(self, speed_rpm: float, tool):
+        """What `compute(speed_rpm, tool).recommendation` will be, if it can be had from the caches
+        alone (speed inside the range and the tool's boundary cached); else None. Never computes or
+        reorders a cache, so another thread may call it while `compute` runs."""
+        s = self.settings
+        if not s.speed_min_rpm <= speed_rpm <= s.speed_max_rpm:
+            return None
+        hit = self._results.get((tool, speed_rpm))
+        if hit is not None:
+            return hit.recommendation
+        try:
+            boundary = self._boundaries.get((tool, self.cutting_conditions(tool)))
+        except ValueError:
+            return None
+        return None if boundary is None else self.recommendation_in_range(float(speed_rpm), boundary, tool)
+
     def boundary(self, tool, cutting=None) -> stability.Boundary:
         """Speed-dependent stability boundary for `tool` on settings.boundary_speed_rpm (cached).
 

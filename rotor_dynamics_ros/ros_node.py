@@ -79,6 +79,10 @@ class LatestInbox:
         with self._cv:
             return not self._slots and not self.busy
 
+    def has(self, kind: str) -> bool:
+        with self._cv:
+            return kind in self._slots
+
     def pending(self) -> int:
         with self._cv:
             return len(self._slots)
@@ -107,6 +111,8 @@ class RotorDynamicsNode(RecordingHost, Node):
         self._published_lobes_key = None
         self._speed = None
         self._recorder = None
+        self._want_speed = None  # the latest valid speed received (executor thread)
+        self._fast_key, self._fast_seq = None, 0  # tool changes answered on the executor thread
 
         settings = self._settings_from_parameters()
         model_file = self.get_parameter("model_file").value or DEFAULT_MODEL_PATH
@@ -223,6 +229,7 @@ class RotorDynamicsNode(RecordingHost, Node):
         except ValueError as exc:
             self._report_error(str(exc))
             return
+        self._want_speed = speed
         self.inbox.put("speed", speed)
 
     def _on_tool(self, data: bytes, info=None) -> None:
@@ -233,6 +240,23 @@ class RotorDynamicsNode(RecordingHost, Node):
             self._report_error(f"tool change rejected: {exc}")
             return
         self.inbox.put("tool", tool)
+        self._answer_tool_change_now(tool)
+
+    def _answer_tool_change_now(self, tool) -> None:
+        """Publish the recommendation for a tool change from the caches, on the executor thread, without
+        waiting for the worker (which may be busy with an FRF). Only when the answer needs no
+        computation: speed inside the range and the tool's boundary precomputed. The worker then
+        publishes the FRF and skips the recommendation it would repeat (see _handle)."""
+        speed, pipeline = self._want_speed, self.pipeline
+        if speed is None or self.inbox.has("config"):
+            return
+        rec = pipeline.cached_recommendation(speed, tool)
+        if rec is None:
+            return
+        with self._lock:
+            self._fast_key = (tool, speed)
+            self._fast_seq += 1
+        self._publish_recommendation(rec, tool, pipeline.settings)
 
     # ------------------------------------------------------------------------------ worker
     def _work(self) -> None:
@@ -260,6 +284,7 @@ class RotorDynamicsNode(RecordingHost, Node):
         return self.inbox.idle() and not self._to_warm
 
     def _handle(self, job: dict) -> None:
+        seq = self._fast_seq
         force = False
         pipeline, tool = self.pipeline, self.tool
         if "config" in job:
@@ -286,9 +311,18 @@ class RotorDynamicsNode(RecordingHost, Node):
             self.reused += 1
             self.state = "ok"
             return
-        # The recommendation is published as soon as it is known (before the FRF inside the speed range).
-        result = pipeline.compute(speed, tool, on_recommendation=lambda rec: self._publish_recommendation(
-            rec, tool, pipeline.settings))
+        # The recommendation is published as soon as it is known (before the FRF inside the speed range),
+        # unless the executor thread already published this very one, or a newer one, for a tool change.
+        def on_recommendation(rec):
+            with self._lock:
+                answered = "config" not in job and self._fast_key == (tool, speed)
+                if answered:
+                    self._fast_key = None
+                superseded = self._fast_seq != seq
+            if not (answered or superseded):
+                self._publish_recommendation(rec, tool, pipeline.settings)
+
+        result = pipeline.compute(speed, tool, on_recommendation=on_recommendation)
         self._accept(pipeline, tool, job)
         self._speed = speed
         self._publish_result(result, tool, pipeline.settings)

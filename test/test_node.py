@@ -343,3 +343,39 @@ def test_model_file_change_takes_effect(rig, tmp_path):
     # quasi-static compliance drops with stiffer bearings (they carry part of it)
     assert abs(H_new[0, 0, 0]) < abs(H_old[0, 0, 0])
     assert node.model_file == str(stiff)
+
+
+def test_tool_change_is_answered_while_the_worker_is_busy(rig):
+    """A tool change to a precomputed tool inside the speed range is answered from the caches without
+    waiting for the worker. A spy on the core holds the worker inside its FRF computation, so the
+    answer can only have come without it (no timing involved)."""
+    import threading
+
+    node, probe, spin_until, publish_speed, _ = rig
+    publish_speed(20000.0)
+    _answer_for(probe, spin_until, 20000.0)
+    assert spin_until(node.idle, 30.0)
+    hold, entered = threading.Event(), threading.Event()
+    real_frf = node.pipeline.frf
+
+    def held_frf(*args, **kwargs):
+        entered.set()
+        assert hold.wait(30.0)
+        return real_frf(*args, **kwargs)
+
+    node.pipeline.frf = held_frf
+    try:
+        probe.speed.publish(Float64(data=22000.0))
+        assert spin_until(lambda: entered.is_set() and any(
+            m.spindle_speed_rpm == 22000.0 and m.tool_id == "T1" for m in probe.depth), 10.0)
+        probe.tool.publish(ToolChange(tool_id="T2"))
+        assert spin_until(lambda: any(m.spindle_speed_rpm == 22000.0 and m.tool_id == "T2" for m in probe.depth))
+        assert not hold.is_set() and not any(m.spindle_speed_rpm == 22000.0 for m in probe.frf)
+    finally:
+        hold.set()
+    _answer_for(probe, spin_until, 22000.0, "T2")  # the FRF follows
+    assert spin_until(node.idle, 30.0)
+    assert probe.depth[-1].tool_id == "T2" and probe.frf[-1].tool_id == "T2"
+    assert sum(m.tool_id == "T2" and m.spindle_speed_rpm == 22000.0 for m in probe.depth) == 1  # not repeated
+    offline = Pipeline(load_model(DEFAULT_MODEL_PATH), _settings()).compute(22000.0, "T2").recommendation
+    assert probe.depth[-1].critical_depth_m == pytest.approx(offline.critical_depth_m, rel=1e-12)
