@@ -63,9 +63,6 @@ def _blend(nodes: np.ndarray, node_boundaries, speeds: np.ndarray, rows: np.ndar
     return depth, fl[near, col], kl[near, col]
 
 
-_EMPTY = object()
-
-
 def _nan_boundary(s):
     return Boundary(s, np.full(s.size, np.nan), np.full(s.size, np.nan), np.full(s.size, -1))
 
@@ -93,13 +90,14 @@ class SpeedDependentBoundary:
     cutting = property(lambda self: self.boundary.cutting)
 
     def at(self, speed_rpm) -> Boundary:
-        """The rotating boundary evaluated at any speeds (p,), by the same node interpolation."""
+        """The rotating boundary evaluated at any speeds (p,), by the same node interpolation
+        (outside the nodes' range: the end node's FRF)."""
         s = check_speed_grid(speed_rpm)
         nodes = self.frf_speeds_rpm
         j = np.clip(np.searchsorted(nodes, s, side="right") - 1, 0, max(nodes.size - 2, 0))
-        used = np.unique(np.concatenate([j, np.minimum(j + 1, nodes.size - 1)]))
-        bounds = [stability_boundary(self.node_lobes[i], s) if i in used else _EMPTY for i in range(nodes.size)]
-        bounds = [b if b is not _EMPTY else _nan_boundary(s) for b in bounds]
+        used = set(np.concatenate([j, np.minimum(j + 1, nodes.size - 1)]).tolist())
+        bounds = [stability_boundary(self.node_lobes[i], s) if i in used else _nan_boundary(s)
+                  for i in range(nodes.size)]
         depth, freq, lobe = _blend(nodes, bounds, s, np.arange(s.size))
         return Boundary(s, depth, freq, lobe, self.boundary.cutting, "rotating")
 
