@@ -319,11 +319,16 @@ def main(argv=None) -> int:
             with tempfile.TemporaryDirectory() as tmp:
                 lat = node_latency_on_off(Path(tmp), repeats=6 if args.quick else 20)
             result["node_latency"] = lat
+            from scipy.stats import mannwhitneyu
+
             for key in ("tool_change_s", "new_speed_s"):
-                off, on = statistics.median(lat["off"][key]), statistics.median(lat["on"][key])
-                rows.append((f"node {key[:-2]} -> recommendation, median", f"off {1e3 * off:.1f} ms",
-                             f"on {1e3 * on:.1f} ms", f"on/off x{on / off:.2f} (n={len(lat['on'][key])} each, "
-                             f"interleaved)"))
+                xs_off, xs_on = lat["off"][key], lat["on"][key]
+                off, on = statistics.median(xs_off), statistics.median(xs_on)
+                p = float(mannwhitneyu(xs_on, xs_off).pvalue)  # are the two samples from one distribution?
+                lat[f"{key}_mannwhitney_p"] = p
+                rows.append((f"node {key[:-2]} -> recommendation", f"off median {1e3 * off:.1f} ms (min "
+                             f"{1e3 * min(xs_off):.1f})", f"on median {1e3 * on:.1f} ms (min {1e3 * min(xs_on):.1f})",
+                             f"on/off x{on / off:.2f}, Mann-Whitney p={p:.2f} (n={len(xs_on)} each, interleaved)"))
             rows.append(("  messages recorded during the on phases", str(lat["messages_recorded"]), "", ""))
         except ImportError as exc:  # the node or its dependencies are not there yet
             result["node_latency"] = {"skipped": f"{type(exc).__name__}: {exc}"}
