@@ -259,6 +259,8 @@ def zoa_lobes(frequency_hz, H, cutting: CuttingConditions, n_lobes: int | None =
         h = h + hw
     keep = f > 0
     f, h = f[keep], h[keep]
+    if f.size < 2:
+        raise ValueError("frequency_hz: needs at least 2 frequencies above 0 Hz")
     r = rotation_to_feed_frame(cutting.feed_angle_deg)
     h_feed = r.T @ h @ r
     phi0 = directional_matrix(cutting) @ h_feed
