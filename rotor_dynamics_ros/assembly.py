@@ -105,14 +105,22 @@ class Assembly:
 
     cache_size: number of (speed, frequency grid, method) entries kept (least recently used
     dropped). ``stats``: spindle_builds, cache_hits, cache_misses, tool_couplings.
+    tool_segment_cache_mb: byte bound of a second LRU holding tool-segment receptances per
+    (segment, speed, grid, method), so that swapping back to a tool already used at this speed
+    costs only its couplings (0 disables it).
     """
 
-    def __init__(self, model, cache_size: int = 32):
+    def __init__(self, model, cache_size: int = 32, tool_segment_cache_mb: float = 96.0):
         if int(cache_size) != cache_size or cache_size < 1:
             raise ValueError(f"cache_size: must be an integer >= 1, got {cache_size!r}")
+        if not (tool_segment_cache_mb >= 0 and math.isfinite(tool_segment_cache_mb)):
+            raise ValueError(f"tool_segment_cache_mb: must be >= 0, got {tool_segment_cache_mb!r}")
         self.model = model
         self.cache_size = int(cache_size)
         self._cache: OrderedDict = OrderedDict()
+        self._seg_cache: OrderedDict = OrderedDict()
+        self._seg_cache_limit = int(tool_segment_cache_mb * 2 ** 20)
+        self._seg_cache_bytes = 0
         self._stats = dict(spindle_builds=0, cache_hits=0, cache_misses=0, tool_couplings=0)
         self._pieces, self._stations = self._spindle_layout()
 
@@ -122,6 +130,8 @@ class Assembly:
 
     def clear_cache(self) -> None:
         self._cache.clear()
+        self._seg_cache.clear()
+        self._seg_cache_bytes = 0
 
     # ---- layout -------------------------------------------------------------------------------
     def _material(self, seg):
@@ -270,10 +280,27 @@ class Assembly:
         H.setflags(write=False)
         return ToolTipFrf(frequency_hz=f, H=H, R=R, speed_rpm=speed, tool_id=str(tool.id), method=method)
 
+    def _tool_segment(self, seg, f, grid, speed, method):
+        sec = section_of(seg, self._material(seg))
+        key = (sec, speed, grid, method)
+        B = self._seg_cache.get(key)
+        if B is not None:
+            self._seg_cache.move_to_end(key)
+            return B
+        B = segment_t(sec, 2.0 * np.pi * f, speed * RPM_TO_RAD_S, method)
+        if B.nbytes <= self._seg_cache_limit:
+            B.setflags(write=False)
+            self._seg_cache[key] = B
+            self._seg_cache_bytes += B.nbytes
+            while self._seg_cache_bytes > self._seg_cache_limit:
+                self._seg_cache_bytes -= self._seg_cache.popitem(last=False)[1].nbytes
+        return B
+
     def _couple_tool(self, base, tool, f, speed, method):
         Rt = base
+        grid = self._grid_key(f)
         for j, seg in enumerate(tool.segments):
-            B = self._segment(seg, f, speed, method)
+            B = self._tool_segment(seg, f, grid, speed, method)
             joint = tool.joint if j == 0 else None
             Rt = tip_t(Rt, B, None if joint is None else joint_compliance_t(joint, f))
         return Rt
