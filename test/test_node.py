@@ -3,6 +3,7 @@ on this test process's own domain id (conftest). No launch files, no mocks of RO
 from __future__ import annotations
 
 import math
+import re
 import time
 
 import numpy as np
@@ -379,3 +380,29 @@ def test_tool_change_is_answered_while_the_worker_is_busy(rig):
     assert sum(m.tool_id == "T2" and m.spindle_speed_rpm == 22000.0 for m in probe.depth) == 1  # not repeated
     offline = Pipeline(load_model(DEFAULT_MODEL_PATH), _settings()).compute(22000.0, "T2").recommendation
     assert probe.depth[-1].critical_depth_m == pytest.approx(offline.critical_depth_m, rel=1e-12)
+
+
+def test_tool_from_message_library_override_and_custom_geometry():
+    from rotor_dynamics_ros.conversions import tool_from_message, tool_to_message
+
+    model = load_model(DEFAULT_MODEL_PATH)
+    assert tool_from_message(ToolChange(tool_id="T2"), model) == model.tool("T2")
+    four = tool_from_message(ToolChange(tool_id="T1", flutes=4), model)
+    assert four.flutes == 4 and four.segments == model.tool("T1").segments
+    custom = tool_from_message(tool_to_message(model.tool("T2")), model)
+    assert [(s.length, s.outer_diameter, s.inner_diameter) for s in custom.segments] == \
+        [(s.length, s.outer_diameter, s.inner_diameter) for s in model.tool("T2").segments]
+    assert (custom.flutes, custom.diameter) == (2, 0.010)
+    for msg, needle in [
+        (ToolChange(tool_id="", flutes=2, diameter=0.01), "tool_change.tool_id"),
+        (ToolChange(tool_id="X", flutes=0, diameter=0.01, segments=[ToolSegment(length=0.05, outer_diameter=0.01)]),
+         "tool_change.flutes"),
+        (ToolChange(tool_id="X", flutes=2, diameter=0.0, segments=[ToolSegment(length=0.05, outer_diameter=0.01)]),
+         "tool_change.diameter"),
+        (ToolChange(tool_id="X", flutes=2, diameter=0.01, segments=[ToolSegment(length=-0.05, outer_diameter=0.01)]),
+         "tool_change.segments[0].length"),
+        (ToolChange(tool_id="X", flutes=2, diameter=0.01, segments=[ToolSegment(length=math.nan, outer_diameter=0.01)]),
+         "tool_change.segments[0].length"),
+    ]:
+        with pytest.raises(ValueError, match=re.escape(needle)):
+            tool_from_message(msg, model)
