@@ -32,7 +32,7 @@ __all__ = ["FamilyModes", "family_modes", "modal_blocks", "tail_coefficients", "
            "damped_poles", "damped_modes",
            "modal_station"]
 
-_N_SCAN = 800  # scan points per family; roots of one family are >= several hundred Hz apart
+_PTS_PER_MODE = 16  # scan points per expected root interval
 _N_ILLINOIS = 30
 
 
@@ -128,6 +128,21 @@ def _refine(sec, spin, lo, hi):
     return b
 
 
+def _scan_grid(sec: Section, lo: float, top: float) -> np.ndarray:
+    """Scan points on [lo, top] rad/s, dense enough for ``_PTS_PER_MODE`` points between roots.
+    Mode counts below ω: Euler–Bernoulli r ≈ (L/π)√(ω/c_b) (uniform in √ω), shear beam
+    r ≈ ωL/(π c_s) (uniform in ω); their sum over-estimates the Timoshenko count, and the grid is
+    the union of both spacings."""
+    L = sec.length
+    c_b = math.sqrt(sec.ei / sec.rho_a)
+    c_s = math.sqrt(sec.kga / sec.rho_a)
+    r_eb = L / math.pi * math.sqrt(top / c_b)
+    r_sh = top * L / (math.pi * c_s)
+    n = int(max(64, _PTS_PER_MODE * (r_eb + r_sh + 2)))
+    sq = np.linspace(math.sqrt(lo), math.sqrt(top), n) ** 2
+    return np.unique(np.concatenate([sq, np.linspace(lo, top, n), np.geomspace(lo, top, 32)]))
+
+
 @lru_cache(maxsize=64)
 def _gauss(n):
     x, wq = np.polynomial.legendre.leggauss(n)
@@ -213,7 +228,7 @@ def _family_modes(sec: Section, spin: float, n_modes, w_hi) -> FamilyModes:
         nut.append([True])
     if top > lo:
         # geometric + uniform grid: fine near the first mode, even spacing for the shear branch
-        grid = np.unique(np.concatenate([np.geomspace(lo, top, _N_SCAN // 3), np.linspace(lo, top, _N_SCAN)]))
+        grid = _scan_grid(sec, lo, top)
         f = _det(sec, grid, spin)
         idx = np.nonzero(np.sign(f[:-1]) * np.sign(f[1:]) < 0)[0]
         if n_modes is not None:
