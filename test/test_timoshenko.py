@@ -220,3 +220,17 @@ def test_bad_input_names_the_field(kwargs, field):
 def test_segment_without_material_is_an_error():
     with pytest.raises(ValueError, match="material"):
         segment_receptance(Segment(0.1, 0.05), None, [10.0], 0.0)
+
+
+def test_no_root_is_missed_on_a_long_slender_shaft():
+    """First 12 free–free roots of a 2 m × 10 mm shaft against Euler–Bernoulli, β_rL ≈ (r + ½)π
+    beyond the tabulated three: a skipped root would shift the sequence by a whole mode (> 10 %)."""
+    L, D = 2.0, 0.01
+    A, I = math.pi * D * D / 4, math.pi * D ** 4 / 64
+    c = math.sqrt(UNDAMPED.youngs_modulus * I / (UNDAMPED.density * A))
+    beta_l = np.array([4.73004, 7.85320, 10.99561] + [(r + 1.5) * math.pi for r in range(3, 12)])
+    f_eb = (beta_l / L) ** 2 * c / (2 * math.pi)
+    for speed in (0.0, 40000.0):
+        fwd, bwd = natural_frequencies(Segment(L, D), UNDAMPED, speed, n_modes=12)
+        np.testing.assert_allclose(fwd, f_eb, rtol=2e-2)
+        np.testing.assert_allclose(bwd, f_eb, rtol=2e-2)
