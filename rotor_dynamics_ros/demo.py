@@ -161,8 +161,10 @@ def run(out: Path, timeout_s: float = 30.0) -> int:
                 status = 1
                 break
             print(_line(recs[-1], time.perf_counter() - t0), flush=True)
+            # Let the FRF at this step arrive too (the spindle dwells at each speed for a moment).
+            spin_until(lambda: (tool_id, speed) in frfs)
         spin_until(lambda: tool_id in lobes)
-        print("(* = capped at the flute length)")
+        print("(* = capped at the flute length; latency: from publishing the input to this recommendation)")
         for p in _plots(out, frfs, lobes, recs):
             print(f"wrote {p}")
     finally:
