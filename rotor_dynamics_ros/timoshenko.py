@@ -243,10 +243,10 @@ def _station_blocks(sec, w, Omega, method, n_modes, residual):
     if method == "exact":
         xx, xy = _exact_blocks(sec, w, Omega, sec.loss_factor)
         return station_t(to_t(xx), to_t(xy))
-    from . import timoshenko_modes as _modes
+    from .timoshenko_modal_sum import modal_station
 
     w_hi = max(_W_HI_FACTOR * float(w.max()), 2.0 * math.pi * 2000.0)
-    return _modes.modal_station(sec, w, Omega, n_modes, w_hi, residual)
+    return modal_station(sec, w, Omega, n_modes, w_hi, residual)
 
 
 def segment_static_stiffness(segment, material) -> np.ndarray:
