@@ -72,9 +72,15 @@ def rig(ros_context, tmp_path):
         return False
 
     def publish_speed(rpm):
-        # Wait for discovery, so the first sample is not lost on a best-effort link.
+        # The speed link is best effort: a sample sent while discovery is still settling can be lost,
+        # so send it again until the node has received it.
         spin_until(lambda: probe.speed.get_subscription_count() > 0, 10.0)
-        probe.speed.publish(Float64(data=float(rpm)))
+        for _ in range(20):
+            n = node.speed_messages
+            probe.speed.publish(Float64(data=float(rpm)))
+            if spin_until(lambda: node.speed_messages > n, 1.0):
+                return
+        raise AssertionError(f"the node never received spindle_speed {rpm}")
 
     yield node, probe, spin_until, publish_speed, ex
     ex.shutdown()
@@ -406,3 +412,17 @@ def test_tool_from_message_library_override_and_custom_geometry():
     ]:
         with pytest.raises(ValueError, match=re.escape(needle)):
             tool_from_message(msg, model)
+
+
+def test_speed_change_within_tolerance_reuses_the_last_result(rig):
+    node, probe, spin_until, publish_speed, _ = rig
+    publish_speed(20000.0)
+    _answer_for(probe, spin_until, 20000.0)
+    assert spin_until(node.idle, 30.0)
+    builds = node.pipeline.assembly.stats["spindle_builds"]
+    probe.speed.publish(Float64(data=20005.0))  # within the default 10 rpm
+    assert spin_until(lambda: node.reused >= 1 and node.idle(), 10.0)
+    probe.speed.publish(Float64(data=20050.0))  # beyond it
+    _answer_for(probe, spin_until, 20050.0)
+    assert not any(m.spindle_speed_rpm == 20005.0 for m in probe.depth + probe.frf)
+    assert node.pipeline.assembly.stats["spindle_builds"] == builds + 1  # only 20050 was built
