@@ -164,15 +164,16 @@ def _grid(step: float, fmax: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class PipelineResult:
-    """One computation: `frf` (core ToolTipFrf at the speed), `lobes` (the speed-dependent stability
-    boundary over the settings' speed range), `recommendation` (core Recommendation at the speed),
-    `cutting` (the CuttingConditions used), `timings` (stage -> seconds, plus `lobes_cached` 0/1)."""
+    """One computation: `frf` (core ToolTipFrf at the speed), `lobes` (stability.Boundary: the
+    speed-dependent boundary on settings.boundary_speed_rpm), `recommendation` (recommend.Recommendation
+    at the speed), `timings` (stage -> seconds; `boundary_cached`, `result_cached` 0/1) and `cutting`
+    (the CuttingConditions used; an addition to docs/design.md, last so the contract's order holds)."""
 
     frf: object
     lobes: object
     recommendation: object
-    cutting: object
     timings: dict = field(default_factory=dict)
+    cutting: object = None
 
     @property
     def tool_id(self) -> str:

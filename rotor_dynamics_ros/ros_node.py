@@ -211,8 +211,11 @@ class RotorDynamicsNode(RecordingHost, Node):
         except ValueError as exc:  # ModelError is a ValueError
             self._report_error(f"parameter rejected: {exc}")
             return SetParametersResult(successful=False, reason=str(exc))
-        if model is not self.model or settings != self.pipeline.settings or tool is not None:
+        if model is not self.model or settings != self.pipeline.settings:
             self.inbox.put("config", (model, model_file, settings, tool))
+        elif tool is not None:  # only the tool: a plain tool change, keeping every cache
+            self.inbox.put("tool", tool)
+            self._answer_tool_change_now(tool)
         return SetParametersResult(successful=True)
 
     def _after_set_parameters(self, params) -> None:

@@ -262,6 +262,12 @@ def test_parameter_updates_are_accepted_or_rejected(rig):
     res = node.set_parameters([Parameter("teeth", value="four")])[0]
     assert not res.successful  # wrong type, refused by rclpy from the descriptor
 
+    # initial_tool at run time switches the tool (T2's lobes are precomputed)
+    assert node.set_parameters([Parameter("initial_tool", value="T2")])[0].successful
+    assert spin_until(lambda: probe.depth[-1].tool_id == "T2" and probe.frf[-1].tool_id == "T2")
+    assert node.set_parameters([Parameter("initial_tool", value="T1")])[0].successful
+    assert spin_until(lambda: probe.depth[-1].tool_id == "T1" and probe.frf[-1].tool_id == "T1")
+
     # up-milling changes the numbers and the published lobes say so
     assert node.set_parameters([Parameter("milling", value="up")])[0].successful
     assert spin_until(lambda: probe.lobes and probe.lobes[-1].milling == "up")
