@@ -432,3 +432,25 @@ def test_speed_change_within_tolerance_reuses_the_last_result(rig):
     _answer_for(probe, spin_until, 20050.0)
     assert not any(m.spindle_speed_rpm == 20005.0 for m in probe.depth + probe.frf)
     assert node.pipeline.assembly.stats["spindle_builds"] == builds + 1  # only 20050 was built
+
+
+def test_recorder_errors_are_reported_and_the_node_keeps_answering(rig, tmp_path):
+    node, probe, spin_until, publish_speed, _ = rig
+    blocker = tmp_path / "not_a_directory"
+    blocker.write_text("a file where the session directory should be")
+    res = node.set_parameters([Parameter("record_directory", value=str(blocker / "sessions"))])[0]
+    assert res.successful, res.reason
+
+    def recording_status():
+        for msg in reversed(probe.diag):
+            for st in msg.status:
+                if st.name.endswith(": recording"):
+                    return st
+        return None
+
+    publish_speed(16000.0)
+    _answer_for(probe, spin_until, 16000.0)
+    assert spin_until(lambda: recording_status() is not None and recording_status().level == DiagnosticStatus.ERROR
+                      and "not_a_directory" in recording_status().message, 10.0)
+    st, _ = probe.pipeline_status()
+    assert st.level == DiagnosticStatus.OK  # the computation itself is fine
