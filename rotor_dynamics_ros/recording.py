@@ -8,9 +8,9 @@ benchmarked without DDS. The layout follows ../shared/notes/mcap-rosbag2.md: pro
 from __future__ import annotations
 
 import atexit
+import collections
 import json
 import os
-import queue
 import re
 import threading
 import time
@@ -28,6 +28,7 @@ from rotor_dynamics_ros.rosbag2_layout import (
 
 SESSION_METADATA_NAME = "rotor_dynamics_session"
 SESSION_KEYS = ("model_yaml", "model_file", "parameters", "package_version")
+_WAKE_BYTES = 8 * 2**20  # a backlog this large is written before the next flush tick
 
 
 def default_record_directory() -> Path:
@@ -74,8 +75,8 @@ class SessionRecorder:
     """Records one node session to ``<directory>/<node_name>_<UTC start time>.mcap``.
 
     ``write`` only queues the bytes: a writer thread of the recorder does the chunking, zstd and disk
-    I/O, so the node's callbacks never wait for the disk. The same thread flushes the open chunk every
-    ``flush_period_s`` seconds, so a killed process loses at most about that much. Thread-safe. I/O
+    I/O once per ``flush_period_s`` (or sooner for a backlog over 8 MiB) and then flushes, so the
+    node's callbacks never wait for the disk and a killed process loses at most about that period. Thread-safe. I/O
     errors never propagate out of ``start``/``write``/``flush``/``stop``: they set ``error``, close the
     file and, while recording is wanted, the thread retries a new file every ``retry_period_s``. Past
     ``max_file_mb`` MiB (0 = no limit) it finishes the file and continues in a new one. At most
@@ -105,7 +106,9 @@ class SessionRecorder:
         self._written = self._dropped = self._queued = 0
         self._counter_lock = threading.Lock()  # guards _dropped and _queued (callers and thread)
         self._api_lock = threading.Lock()  # one start/stop/flush/close at a time
-        self._queue: queue.SimpleQueue = queue.SimpleQueue()
+        # deque append/popleft are atomic: callers append without a lock; the thread drains it
+        self._queue: collections.deque = collections.deque()
+        self._wake = threading.Event()
         self._thread = None
         self._closed = False
         # writer-thread state
@@ -192,8 +195,11 @@ class SessionRecorder:
                 self._dropped += 1
                 return False
             self._queued += len(data)
+            wake = self._queued > _WAKE_BYTES
         log_time_ns = int(log_time_ns)
-        self._queue.put((channel, data, log_time_ns, log_time_ns if publish_time_ns is None else int(publish_time_ns)))
+        self._queue.append((channel, data, log_time_ns, log_time_ns if publish_time_ns is None else int(publish_time_ns)))
+        if wake:
+            self._wake.set()
         return True
 
     def flush(self) -> None:
@@ -216,7 +222,8 @@ class SessionRecorder:
         with self._api_lock:
             thread, self._thread = self._thread, None
             if thread is not None:
-                self._queue.put(None)
+                self._queue.append(None)
+                self._wake.set()
                 if thread is not threading.current_thread():
                     thread.join(timeout=30.0)
 
@@ -230,21 +237,25 @@ class SessionRecorder:
     def _call(self, command: str, arg=None) -> None:
         """Run ``command`` on the writer thread after everything queued before it, and wait."""
         done = threading.Event()
-        self._queue.put((command, arg, done))
+        self._queue.append((command, arg, done))
+        self._wake.set()
         done.wait(timeout=60.0)
 
     def _run(self) -> None:
+        # The thread sleeps until the next flush tick unless a command or a large backlog wakes it,
+        # so a message never wakes it by itself: the node's threads do not compete with it for the
+        # GIL while they answer an input. Crash safety is unchanged: the tick writes to the file.
         next_tick = time.monotonic() + self._flush_period_s
         next_retry = 0.0
         while True:
+            self._wake.wait(timeout=max(0.0, next_tick - time.monotonic()))
+            self._wake.clear()  # before draining: an item appended after this is seen by the next wait
             try:
-                item = self._queue.get(timeout=max(0.0, next_tick - time.monotonic()))
-            except queue.Empty:
-                item = ()
-            if item is None:
-                return
-            try:
-                self._handle(item)
+                while self._queue:
+                    item = self._queue.popleft()
+                    if item is None:
+                        return
+                    self._handle(item)
                 now = time.monotonic()
                 if now >= next_tick:
                     next_tick = now + self._flush_period_s
@@ -258,7 +269,7 @@ class SessionRecorder:
     def _handle(self, item) -> None:
         if len(item) == 4:
             self._add(*item)
-        elif item:
+        else:
             command, arg, done = item
             try:
                 if command == "start" and self._writer is None:
