@@ -32,6 +32,7 @@ from .timoshenko import Section, _planar_end_matrices
 __all__ = ["FamilyModes", "family_modes", "cutoff", "damped_poles", "damped_modes"]
 
 _PTS_PER_MODE = 16  # scan points per expected root interval
+_RIGID_NUTATION = 1e-4  # below this ω_n/ω_1 the nutation root is taken as rigid (error (ω_n/ω_1)²)
 _N_ILLINOIS = 30
 
 
@@ -213,7 +214,7 @@ def _family_modes(sec: Section, spin: float, n_modes, w_hi) -> FamilyModes:
         rho, mA0, mI0 = _rigid_rotation(sec)
         wn0 = 2.0 * spin * mI0 / (mA0 + mI0)
         root = None
-        if wn0 > 1e-3 * w_est:
+        if wn0 > _RIGID_NUTATION * w_est:
             a, b = np.array([0.5 * wn0]), np.array([min(1.5 * wn0, 0.9 * top)])
             if b[0] > a[0] and np.sign(_det(sec, a, spin)) != np.sign(_det(sec, b, spin)):
                 root = _refine(sec, spin, a, b)

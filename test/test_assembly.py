@@ -179,3 +179,20 @@ def test_bad_input_names_the_problem():
     unsupported = simple_model(bearing_positions=(0.1,))
     with pytest.raises(ValueError, match="statically supported"):
         Assembly(unsupported).tool_tip_frf("T", 0.0, [0.0])
+
+
+@pytest.mark.parametrize("speed_rpm", [1.0, 1000.0, 40000.0])
+def test_analytical_matches_exact_on_the_assembly(speed_rpm):
+    """|H_xx|, |H_yy| within 0.1 % at every speed; the gyroscopic H_xy within 1 % from 1000 rpm
+    (below, H_xy < 1e-3 |H_xx| and the modal sum resolves it only to ~1e-4 |H_xx|)."""
+    model = load_model(DEFAULT_MODEL_PATH)
+    f = GRID[1:]
+    asm = Assembly(model)
+    E = asm.tool_tip_frf("T1", speed_rpm, f, method="exact").H
+    A = asm.tool_tip_frf("T1", speed_rpm, f, method="analytical").H
+    pairs = [(0, 0), (1, 1)] + ([(0, 1), (1, 0)] if speed_rpm >= 1000 else [])
+    for i, j in pairs:
+        big = np.abs(E[:, i, j]) > 0.1 * np.abs(E[:, i, j]).max()
+        rel = np.abs(np.abs(A[big, i, j]) - np.abs(E[big, i, j])) / np.abs(E[big, i, j])
+        assert rel.max() < (1e-3 if i == j else 1e-2), (i, j)
+    assert np.max(np.abs(A[:, 0, 1] - E[:, 0, 1])) < 1e-3 * np.max(np.abs(E[:, 0, 0]))
