@@ -55,10 +55,9 @@ def _alpha_beta(sec: Section, w: np.ndarray, spin: float):
     b = sec.ei * sec.rho_a * w * w + sec.kga * J
     c = sec.rho_a * w * w * (J - sec.kga)
     disc = np.sqrt(b * b - 4.0 * a * c)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        s_neg = np.where(b >= 0, (-b - disc) / (2 * a), 0.0)
-        s_pos = np.where(b >= 0, c / (a * np.where(s_neg == 0, 1.0, s_neg)), (-b + disc) / (2 * a))
-        s_neg = np.where(b >= 0, s_neg, c / (a * np.where(s_pos == 0, 1.0, s_pos)))
+    q = -0.5 * (b + np.copysign(disc, b))  # the larger root in magnitude, no cancellation
+    r1, r2 = q / a, c / q
+    s_pos, s_neg = np.maximum(r1, r2), np.minimum(r1, r2)  # c < 0 below the cut-off: one of each
     alpha, beta = np.sqrt(-s_neg), np.sqrt(s_pos)
     lam = (alpha * alpha - K) / alpha
     delta = (beta * beta + K) / beta
@@ -105,11 +104,11 @@ def _det(sec, w, spin):
 
 
 def _refine(sec, spin, lo, hi):
-    """Roots of det on brackets [lo, hi] (each with a sign change), all at once: a few bisection
+    """Roots of det on brackets [lo, hi] (each with a sign change), all at once: three bisection
     steps, then the Illinois variant of regula falsi (superlinear, never leaves the bracket)."""
     a, b = lo.astype(float), hi.astype(float)
     fa, fb = _det(sec, a, spin), _det(sec, b, spin)
-    for _ in range(6):
+    for _ in range(3):
         m = 0.5 * (a + b)
         fm = _det(sec, m, spin)
         left = np.sign(fm) == np.sign(fa)
