@@ -17,7 +17,6 @@ from pathlib import Path
 import pytest
 import yaml
 from mcap.reader import make_reader
-from mcap.stream_reader import StreamReader
 from rclpy.serialization import serialize_message
 from rosbags.highlevel import AnyReader
 from std_msgs.msg import Float64
@@ -25,6 +24,7 @@ from std_msgs.msg import Float64
 from rotor_dynamics_ros.cli import main as cli_main
 from rotor_dynamics_ros.mcap_recover import McapFileError, recover
 from rotor_dynamics_ros.recording import SessionRecorder
+from test_recording import count_messages_on_disk
 
 CONFIG = {"model_yaml": "name: m\n", "model_file": "m.yaml", "parameters": {}}
 
@@ -117,17 +117,6 @@ RECORDER_SCRIPT = textwrap.dedent("""
 """)
 
 
-def count_on_disk(path) -> int:
-    n = 0
-    try:
-        with open(path, "rb") as f:
-            for r in StreamReader(f).records:
-                n += type(r).__name__ == "Message"
-    except Exception:
-        pass
-    return n
-
-
 def test_kill9_of_a_recording_process_then_recover(tmp_path):
     proc = subprocess.Popen([sys.executable, "-c", RECORDER_SCRIPT, str(tmp_path)], stdin=subprocess.PIPE,
                             stdout=subprocess.PIPE, text=True)
@@ -135,9 +124,9 @@ def test_kill9_of_a_recording_process_then_recover(tmp_path):
         path = proc.stdout.readline().strip()
         assert proc.stdout.readline().strip() == "wrote 300"
         deadline = time.monotonic() + 20.0  # the recorder's own thread flushes; nobody calls flush()
-        while count_on_disk(path) < 300 and time.monotonic() < deadline:
+        while count_messages_on_disk(path) < 300 and time.monotonic() < deadline:
             time.sleep(0.05)
-        assert count_on_disk(path) == 300
+        assert count_messages_on_disk(path) == 300
         proc.stdin.write("go\n")
         proc.stdin.flush()
         last = -1
@@ -245,16 +234,8 @@ def test_kill9_of_the_real_node_then_recover_and_verify(tmp_path, ros_context):
         assert spin_until(answered)
         path = next(sessions.glob("*.mcap"))
 
-        def flushed():  # the node's recorder thread has written the recommendation to disk
-            n = 0
-            try:
-                with open(path, "rb") as f:
-                    for r in StreamReader(f).records:
-                        n += type(r).__name__ == "Message"
-            except Exception:
-                pass
-            return n >= 3  # speed, recommendation, FRF (+ lobes, diagnostics)
-        assert spin_until(flushed, 20.0)
+        # the node's recorder thread has written speed, recommendation and FRF (+ lobes, diagnostics)
+        assert spin_until(lambda: count_messages_on_disk(path) >= 3, 20.0)
         time.sleep(1.5)  # one more flush period, so everything published so far is on disk
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait(timeout=10)
