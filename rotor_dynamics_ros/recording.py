@@ -76,8 +76,8 @@ class SessionRecorder:
 
     ``write`` only queues the bytes: a writer thread of the recorder does the chunking, zstd and disk
     I/O once per ``flush_period_s`` (or sooner for a backlog over 8 MiB) and then flushes, so the
-    node's callbacks never wait for the disk and a killed process loses at most about that period. Thread-safe. I/O
-    errors never propagate out of ``start``/``write``/``flush``/``stop``: they set ``error``, close the
+    node's callbacks never wait for the disk and a killed process loses at most about that period.
+    Thread-safe. I/O errors never propagate out of ``start``/``write``/``flush``/``stop``: they set ``error``, close the
     file and, while recording is wanted, the thread retries a new file every ``retry_period_s``. Past
     ``max_file_mb`` MiB (0 = no limit) it finishes the file and continues in a new one. At most
     ``max_queue_mb`` MiB wait in the queue; beyond that messages are dropped and counted.
@@ -110,7 +110,6 @@ class SessionRecorder:
         self._queue: collections.deque = collections.deque()
         self._wake = threading.Event()
         self._thread = None
-        self._closed = False
         # writer-thread state
         self._writer = self._file = None
         self._start_ns = self._end_ns = self._in_file = 0
@@ -170,7 +169,6 @@ class SessionRecorder:
         with self._api_lock:
             self._wanted = True
             if self._thread is None:
-                self._closed = False
                 self._thread = threading.Thread(target=self._run, name="session-recorder", daemon=True)
                 self._thread.start()
             self._call("start")
