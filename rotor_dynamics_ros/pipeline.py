@@ -13,9 +13,13 @@ new speed -> recommendation <= 0.5 s; measured in bench/bench_node.py):
   the recommendation is read from it, so it is ready before the FRF at the new speed (which the node
   publishes next); outside the range it comes from the ZOA lobes of the FRF at that speed. The node
   fills this cache for every library tool at start-up.
-- The lobes use the published frequency grid (0.5 Hz by default, the paper's): the default model's
-  bearing modes near 260 and 325 Hz have half-power widths of 2.5-5 Hz (c = 10 N s/m), and a 2 Hz grid
-  moves the boundary by ~50 % at half the speeds (docs/node.md).
+- The lobes use the published frequency grid (0.5 Hz by default, the paper's) refined where they need
+  it (`lobe_frf`): the default model's bearing modes near 262-330 Hz have half-power widths of only
+  2.5-5 Hz (c = 10 N s/m), so on the 0.5 Hz grid the lobe flanks, and the depth at many speeds, move by
+  tens of percent (measured in bench/bench_lobe_accuracy.py; docs/node.md). The refinement
+  (stability_grid.refine_for_lobes) bisects the intervals where a lobe jumps; the FRF at the added
+  frequencies comes from a second `Assembly` whose tiny cache takes those one-off grids, so they never
+  evict the per-speed spindle receptances of the main one that a fast tool change relies on.
 """
 from __future__ import annotations
 
@@ -29,137 +33,16 @@ import numpy as np
 
 from rotor_dynamics_ros import stability
 from rotor_dynamics_ros.assembly import Assembly
-from rotor_dynamics_ros.recommend import (
-    DEFAULT_FRF_SPEED_STEP_RPM,
-    Recommendation,
-    frf_speed_nodes,
-    recommend,
-    speed_dependent_boundary,
+from rotor_dynamics_ros.recommend import Recommendation, recommend, speed_dependent_boundary
+from rotor_dynamics_ros.stability_grid import refine_for_lobes
+from rotor_dynamics_ros.settings import (  # noqa: F401  (re-exported: the node and replay import them from here)
+    _RANGES, MAX_FREQUENCY_POINTS, MAX_SPEED_RPM, METHODS, MILLING, Settings, check_speed,
 )
 
-METHODS = ("analytical", "exact", "fem")
-MILLING = ("down", "up")
-MAX_SPEED_RPM = 200_000.0
-MAX_FREQUENCY_POINTS = 200_001
 # Below this speed the recommendation uses the absolute stability limit (see Pipeline.recommendation).
 MIN_LOBE_SPEED_RPM = 2000.0
 JUMP = 0.10  # relative step between neighbouring boundary points treated as a discontinuity
 BEST_SPEED_TIE = 0.02  # relative; as recommend.recommend's default tie_tolerance
-
-# field -> (low, high, low_inclusive, high_inclusive) for the float/int settings.
-_RANGES = {
-    "frequency_max_hz": (10.0, 50_000.0, True, True),
-    "frequency_step_hz": (0.01, 100.0, True, True),
-    "speed_tolerance_rpm": (0.0, 10_000.0, True, True),
-    "teeth": (0, 64, True, True),
-    "kt": (0.0, 1.0e11, False, True),
-    "kr": (0.0, 1.0e11, True, True),
-    "radial_depth": (0.0, 1.0, False, True),
-    "safety_factor": (0.0, 1.0, False, True),
-    "speed_min_rpm": (0.0, MAX_SPEED_RPM, False, True),
-    "speed_max_rpm": (0.0, MAX_SPEED_RPM, False, True),
-    "feed_angle_deg": (-360.0, 360.0, True, True),
-    "frf_speed_step_rpm": (10.0, 50_000.0, True, True),
-    "boundary_points": (10, 100_000, True, True),
-}
-
-
-def _range_text(low, high, low_inc, high_inc) -> str:
-    return f"{'[' if low_inc else '('}{low:g}, {high:g}{']' if high_inc else ')'}"
-
-
-@dataclass(frozen=True)
-class Settings:
-    """Node settings that change the computed numbers. SI units; speeds in rev/min; Kt, Kr in Pa.
-
-    `teeth = 0` means the tool's own flute count. `radial_depth` is the radial depth of cut ae (m).
-    The last three fields choose the stability grids (see the module docstring).
-    """
-
-    frequency_max_hz: float = 4500.0
-    frequency_step_hz: float = 0.5
-    speed_tolerance_rpm: float = 10.0
-    teeth: int = 0
-    kt: float = 625e6
-    kr: float = 100e6
-    radial_depth: float = 0.003
-    milling: str = "down"
-    safety_factor: float = 0.8
-    speed_min_rpm: float = 5000.0
-    speed_max_rpm: float = 40000.0
-    feed_angle_deg: float = 0.0
-    method: str = "analytical"
-    frf_speed_step_rpm: float = DEFAULT_FRF_SPEED_STEP_RPM
-    boundary_points: int = 701
-
-    def __post_init__(self):
-        for name, (low, high, low_inc, high_inc) in _RANGES.items():
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-                raise ValueError(f"{name}: must be a number, got {value!r}")
-            if name in ("teeth", "boundary_points") and int(value) != value:
-                raise ValueError(f"{name}: must be an integer, got {value!r}")
-            ok = math.isfinite(value) and (value >= low if low_inc else value > low) and (
-                value <= high if high_inc else value < high
-            )
-            if not ok:
-                raise ValueError(
-                    f"{name}: {value!r} is outside the allowed range {_range_text(low, high, low_inc, high_inc)}"
-                )
-        if self.milling not in MILLING:
-            raise ValueError(f"milling: must be one of {MILLING}, got {self.milling!r}")
-        if self.method not in METHODS:
-            raise ValueError(f"method: must be one of {METHODS}, got {self.method!r}")
-        if self.speed_max_rpm <= self.speed_min_rpm:
-            raise ValueError(
-                f"speed_max_rpm: must be > speed_min_rpm ({self.speed_min_rpm:g}), got {self.speed_max_rpm:g}"
-            )
-        if self.frequency_step_hz >= self.frequency_max_hz:
-            raise ValueError(
-                f"frequency_step_hz: must be < frequency_max_hz ({self.frequency_max_hz:g}), "
-                f"got {self.frequency_step_hz:g}"
-            )
-        if self.frequency_max_hz / self.frequency_step_hz > MAX_FREQUENCY_POINTS:
-            raise ValueError(
-                f"frequency_step_hz: {self.frequency_step_hz:g} Hz up to {self.frequency_max_hz:g} Hz gives more "
-                f"than {MAX_FREQUENCY_POINTS} frequencies"
-            )
-
-    def validated(self, **changes) -> "Settings":
-        """A copy with `changes` applied; ValueError naming the field if a value or the set is invalid."""
-        unknown = sorted(set(changes) - {f.name for f in dataclasses.fields(self)})
-        if unknown:
-            raise ValueError(f"{unknown[0]}: not a pipeline setting")
-        return dataclasses.replace(self, **changes)
-
-    def as_dict(self) -> dict:
-        return dataclasses.asdict(self)
-
-    @property
-    def frequency_hz(self) -> np.ndarray:
-        """The published FRF grid (n,) in Hz: step, 2 step, ..., up to frequency_max_hz.
-
-        It starts one step above 0 because the free-free segment receptances are singular at 0 Hz.
-        """
-        return _grid(self.frequency_step_hz, self.frequency_max_hz)
-
-    @property
-    def frf_speeds_rpm(self) -> np.ndarray:
-        """Speeds (k,) in rev/min at which FRFs are computed for the speed-dependent boundary.
-
-        It spans [speed_min_rpm, speed_max_rpm] with steps <= frf_speed_step_rpm, both ends included.
-        """
-        return frf_speed_nodes(self.speed_min_rpm, self.speed_max_rpm, self.frf_speed_step_rpm)
-
-    @property
-    def boundary_speed_rpm(self) -> np.ndarray:
-        """The speed grid (boundary_points,) in rev/min of the published stability boundary."""
-        return np.linspace(self.speed_min_rpm, self.speed_max_rpm, int(self.boundary_points))
-
-
-def _grid(step: float, fmax: float) -> np.ndarray:
-    n = int(math.floor(fmax / step + 1e-9))
-    return step * np.arange(1, n + 1, dtype=float)
 
 
 @dataclass(frozen=True)
@@ -184,19 +67,6 @@ class PipelineResult:
         return float(self.frf.speed_rpm)
 
 
-def check_speed(speed_rpm) -> float:
-    """The speed as a float in rev/min, or ValueError naming `spindle_speed` and what is wrong."""
-    try:
-        s = float(speed_rpm)
-    except (TypeError, ValueError):
-        raise ValueError(f"spindle_speed: not a number: {speed_rpm!r}") from None
-    if not math.isfinite(s):
-        raise ValueError(f"spindle_speed: must be finite, got {s!r} rev/min")
-    if s < 0.0:
-        raise ValueError(f"spindle_speed: must be >= 0 rev/min (spin is about +z), got {s!r}")
-    if s > MAX_SPEED_RPM:
-        raise ValueError(f"spindle_speed: {s!r} rev/min is above the supported {MAX_SPEED_RPM:g}")
-    return s
 
 
 class Pipeline:
@@ -213,6 +83,8 @@ class Pipeline:
         # Room for every FRF-speed node plus recent current speeds.
         size = max(64, 2 * self.settings.frf_speeds_rpm.size + 16)
         self.assembly = assembly if assembly is not None else Assembly(model, cache_size=size)
+        # The refinement frequencies differ per (tool, speed): a separate, near-cacheless Assembly.
+        self.refine_assembly = Assembly(model, cache_size=1, tool_segment_cache_mb=0.0)
         self._frequency_hz = self.settings.frequency_hz
         self._boundaries: OrderedDict = OrderedDict()
         self._boundary_cache_size = int(boundary_cache_size)
@@ -245,6 +117,27 @@ class Pipeline:
         return self.assembly.tool_tip_frf(self.resolve_tool(tool), float(speed_rpm), self._frequency_hz,
                                           method=self.settings.method)
 
+    def lobe_frf(self, tool, speed_rpm: float, cutting, frf=None):
+        """(frequency_hz (m,), H (m, 2, 2)) for the lobes of `tool` at `speed_rpm`: the published grid
+        (its FRF `frf` if given, else from the cached `frf`) with the intervals where a lobe jumps by more
+        than settings.lobe_tol bisected (stability_grid.refine_for_lobes; the added frequencies only are
+        evaluated, in `refine_assembly`). lobe_tol = 0: the published grid as it is."""
+        tool = self.resolve_tool(tool)
+        base = self.frf(tool, speed_rpm) if frf is None else frf
+        s = self.settings
+        if not s.lobe_tol or s.method == "fem":
+            return base.frequency_hz, base.H
+        first = [True]
+
+        def at(f):
+            if first[0]:  # refine_for_lobes asks for the base grid first: it is already computed
+                first[0] = False
+                return base.H
+            return self.refine_assembly.tool_tip_frf(tool, float(speed_rpm), f, method=s.method).H
+
+        f, H, _ = refine_for_lobes(at, base.frequency_hz, cutting, tol=float(s.lobe_tol))
+        return f, H
+
     def is_cached(self, tool) -> bool:
         """True if the boundary for `tool` under these settings is cached (a tool change is then cheap)."""
         tool = self.resolve_tool(tool)
@@ -272,8 +165,9 @@ class Pipeline:
     def boundary(self, tool, cutting=None) -> stability.Boundary:
         """Speed-dependent stability boundary for `tool` on settings.boundary_speed_rpm (cached).
 
-        FRFs at the settings.frf_speeds_rpm nodes, on the published frequency grid; between
-        nodes the node boundaries are interpolated in speed (recommend.speed_dependent_boundary).
+        FRFs at the settings.frf_speeds_rpm nodes, on the published frequency grid refined for the
+        lobes (`lobe_frf`); between nodes the node boundaries are interpolated in speed
+        (recommend.speed_dependent_boundary).
         """
         tool = self.resolve_tool(tool)
         cutting = self.cutting_conditions(tool) if cutting is None else cutting
@@ -283,7 +177,7 @@ class Pipeline:
             self._boundaries.move_to_end(key)
             return hit
         s = self.settings
-        result = speed_dependent_boundary(lambda n: self.frf(tool, n), s.frf_speeds_rpm, cutting,
+        result = speed_dependent_boundary(lambda n: self.lobe_frf(tool, n, cutting), s.frf_speeds_rpm, cutting,
                                           speed_rpm=s.boundary_speed_rpm, idle=False)
         boundary = result.boundary  # the node lobes are large (K x 2 x n per node); keep only this
         self.boundary_computations += 1
@@ -335,7 +229,8 @@ class Pipeline:
             flute_length_m=None if flute is None else float(flute))
 
     def recommendation(self, frf, boundary, cutting, tool) -> Recommendation:
-        """The recommendation at frf.speed_rpm from the ZOA lobes of that very FRF (docs/node.md).
+        """The recommendation at frf.speed_rpm from the ZOA lobes of that very FRF, refined for the lobes
+        (`lobe_frf`; docs/node.md).
 
         Below MIN_LOBE_SPEED_RPM (including a stopped spindle) the lobes crowd together (their number
         grows as 1/speed) and the boundary tends to the absolute stability limit, the minimum over
@@ -344,11 +239,12 @@ class Pipeline:
         """
         s = self.settings
         speed = float(frf.speed_rpm)
+        f, H = self.lobe_frf(tool, speed, cutting, frf=frf)
         if speed >= MIN_LOBE_SPEED_RPM:
-            lobes = stability.zoa_lobes(frf.frequency_hz, frf.H, cutting, speed_min_rpm=speed)
+            lobes = stability.zoa_lobes(f, H, cutting, speed_min_rpm=speed)
             return recommend(lobes, speed, speed_min_rpm=s.speed_min_rpm, speed_max_rpm=s.speed_max_rpm,
                              safety_factor=s.safety_factor, flute_length=tool.flute_length, boundary=boundary)
-        lobes = stability.zoa_lobes(frf.frequency_hz, frf.H, cutting, n_lobes=1)
+        lobes = stability.zoa_lobes(f, H, cutting, n_lobes=1)
         # A stand-in speed below the range gives the same best-speed search (nearest = lowest) as `speed`.
         stand_in = min(MIN_LOBE_SPEED_RPM, 0.5 * s.speed_min_rpm)
         rec = recommend(lobes, stand_in, speed_min_rpm=s.speed_min_rpm, speed_max_rpm=s.speed_max_rpm,

@@ -40,7 +40,7 @@ _UNITS = {"frequency_max_hz": "Hz", "frequency_step_hz": "Hz", "speed_tolerance_
           "teeth": "teeth, 0 = the tool's flutes", "kt": "Pa", "kr": "Pa", "radial_depth": "m",
           "safety_factor": "-", "speed_min_rpm": "rev/min", "speed_max_rpm": "rev/min",
           "feed_angle_deg": "deg", "frf_speed_step_rpm": "rev/min",
-          "boundary_points": "points"}
+          "boundary_points": "points", "lobe_tol": "relative lobe jump bisected; 0 = the published grid"}
 RECORD_MAX_FILE_MB = (1.0, 1.0e6)
 
 
