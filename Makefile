@@ -29,7 +29,7 @@ export AMENT_PREFIX_PATH := $(VENV)
 export MPLBACKEND ?= Agg
 export PIP_DISABLE_PIP_VERSION_CHECK := 1
 
-.PHONY: setup demo test bench lock clean-build help
+.PHONY: setup demo test bench figures lock clean-build help
 
 help:
 	@echo "make setup   create .venv (python3 >= 3.11), install pinned deps, build rotor_dynamics_msgs,"
@@ -37,6 +37,7 @@ help:
 	@echo "make demo    setup, then run the demo on the built-in default model"
 	@echo "make test    setup, then pytest"
 	@echo "make bench   setup, then every bench/bench_*.py"
+	@echo "make figures setup, then redraw the README figures in docs/img/"
 	@echo "make lock    rewrite constraints.txt from the current venv"
 
 setup: $(STAMP_PKG)
@@ -97,12 +98,10 @@ $(STAMP_PKG): $(PKG_INPUTS) $(STAMP_MSGS)
 	@touch $@
 
 demo: setup
-	@if [ -f $(PKG)/demo.py ]; then \
-	  $(PY) -m $(PKG).demo; \
-	else \
-	  echo "demo: $(PKG)/demo.py is not in this tree yet (issue 5); running the offline CLI instead"; \
-	  $(VENV)/bin/rotor-dynamics --help; \
-	fi
+	$(PY) -m $(PKG).demo
+
+figures: setup
+	$(PY) docs/make_figures.py
 
 test: setup | $(BUILD)
 	@rm -f "$(PYTEST_EXIT_FILE)"
