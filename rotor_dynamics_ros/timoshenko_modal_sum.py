@@ -13,73 +13,7 @@ from .timoshenko import Section
 from .timoshenko_modes import (FamilyModes, _first_elastic_estimate, _rigid_rotation, cutoff,
                                damped_modes, family_modes)
 
-__all__ = ["modal_blocks", "modal_station", "tail_coefficients"]
-
-
-def _damped_family_terms(sec, fam: FamilyModes, w, skip_nutation, spin, n_modes):
-    """Like _family_terms with the damped modes: shapes split into real and imaginary parts so
-    that _combine's product stays real."""
-    p, phi, d = damped_modes(sec, spin, n_modes)
-    sel = ~fam.nutation if skip_nutation else np.ones(fam.omega.size, bool)
-    p, phi, d = p[sel], phi[sel], d[sel]
-    inv = 1.0 / (d[:, None] * (p[:, None] ** 2 - (w * w)[None, :]))
-    S = (phi[:, :, None] * phi[:, None, :]).reshape(-1, 16)
-    gx, gy = p[:, None] * inv, (1j * w)[None, :] * inv
-    shapes = np.concatenate([S.real, S.imag])
-    return shapes, np.concatenate([gx, 1j * gx]), np.concatenate([gy, 1j * gy])
-
-
-def _family_terms(fam: FamilyModes, w, gamma, skip_nutation, poles=None):
-    """One family's modal terms as (shapes (m, 16), g_xx (m, n), g_xy (m, n)): the family adds
-    Σ_r φφᵀ g_xx,r(ω) to R_xx and Σ_r φφᵀ g_xy,r(ω) to R_xy with g_xx = ω_r/(d_r D_r),
-    g_xy = iω/(d_r D_r), D_r = p_r² − ω² (damped poles p_r; default ω_r²(1 + iγ_r))."""
-    sel = ~fam.nutation if skip_nutation else np.ones(fam.omega.size, bool)
-    wr, d, k, phi = fam.omega[sel], fam.d[sel], fam.k[sel], fam.phi[sel]
-    if poles is None:
-        p2 = wr * wr * (1.0 + 1j * gamma * 2.0 * k / np.where(wr * d > 0, wr * d, 1.0))
-    else:
-        p2 = np.asarray(poles)[sel] ** 2
-    inv = 1.0 / (d[:, None] * (p2[:, None] - (w * w)[None, :]))  # (m, n)
-    shapes = (phi[:, :, None] * phi[:, None, :]).reshape(-1, 16)
-    return shapes, wr[:, None] * inv, (1j * w)[None, :] * inv
-
-
-def _station_maps():
-    """(64, 16) ±1 maps from planar R_xx and R_xy entries [U1, Ψ1, U2, Ψ2]² to the station-order
-    8×8 (row-major), with the y–z plane's Ψ = −θx sign folded in."""
-    Mxx, Mxy = np.zeros((64, 16)), np.zeros((64, 16))
-    sgn = lambda k: -1.0 if k == 1 else 1.0  # noqa: E731  (y plane: Ψ = −θx)
-    for a in range(4):
-        for b in range(4):
-            (ea, ka), (eb, kb), ab = divmod(a, 2), divmod(b, 2), 4 * a + b
-            Mxx[8 * (4 * ea + ka) + 4 * eb + kb, ab] = 1.0  # x–z plane
-            Mxx[8 * (4 * ea + 2 + ka) + 4 * eb + 2 + kb, ab] = sgn(ka) * sgn(kb)  # y–z plane
-            Mxy[8 * (4 * ea + ka) + 4 * eb + 2 + kb, ab] = sgn(kb)  # x response, y load
-            Mxy[8 * (4 * ea + 2 + ka) + 4 * eb + kb, ab] = -sgn(ka)  # R_yx = −R_xy
-    return Mxx, Mxy
-
-
-_MXX, _MXY = _station_maps()
-
-
-def _combine(xx_terms, xy_terms, n, station=False):
-    """Sum the terms [(shapes (m, 16), g (m, n))] into R_xx, R_xy (4, 4, n) or, with station=True,
-    straight into the station-order (8, 8, n) receptance: one real matrix product, since every
-    entry is a real combination of the complex frequency functions g."""
-    P = np.zeros((32, sum(s.shape[0] for s, _ in xx_terms) + sum(s.shape[0] for s, _ in xy_terms)))
-    G = np.empty((P.shape[1], n), dtype=complex)
-    col = 0
-    for row, terms in ((0, xx_terms), (16, xy_terms)):
-        for shapes, g in terms:
-            m = shapes.shape[0]
-            P[row:row + 16, col:col + m] = shapes.T
-            G[col:col + m] = g
-            col += m
-    if station:
-        P = _MXX @ P[:16] + _MXY @ P[16:]
-        return (P @ G.view(float)).view(complex).reshape(8, 8, n)
-    out = (P @ G.view(float)).view(complex)  # (32, n): real P times (re, im) pairs of G
-    return out[:16].reshape(4, 4, n), out[16:].reshape(4, 4, n)
+__all__ = ["modal_whirl", "modal_blocks", "modal_station", "tail_coefficients"]
 
 
 @lru_cache(maxsize=1024)
@@ -106,7 +40,7 @@ def tail_coefficients(sec: Section, Omega: float, n_modes, w_hi):
         while np.min(np.abs(w / wn - 1.0)) < 0.05:
             w = 0.7 * w
     Exx, Exy = _exact_planar(und, w, Omega)
-    Mxx, Mxy = _modal(und, w, Omega, n_modes, w_hi, residual=False)
+    Mxx, Mxy = modal_blocks(und, w, Omega, n_modes, w_hi, False)
     txx, txy = (Exx - Mxx).real, ((Exy - Mxy) / (1j * w[None, None, :])).real
     x = w * w
     V = np.stack([np.ones(3), x, x * x], -1)
@@ -127,29 +61,21 @@ def _exact_planar(sec, w, Omega):
     return to_t(xx), to_t(xy)
 
 
-def _residual_terms(sec: Section, Omega: float, n_modes, w_hi, w: np.ndarray):
-    """Omitted modes with modal stiffness k_r(1 + iγ), to second order in ω/ω_r:
-    xx: G0/(1+iγ) + ω²G2/(1+iγ)², xy: iωX1/(1+iγ) + iω³X3/(1+iγ)²; as (shapes, g) pairs."""
-    G0, G2, X1, X3 = tail_coefficients(sec, float(Omega), n_modes, w_hi)
-    c = 1.0 + 1j * sec.loss_factor
-    w2 = w * w
-    gxx = np.stack([np.full(w.size, 1.0 / c), w2 / (c * c)])
-    gxy = np.stack([1j * w / c, 1j * w * w2 / (c * c)])
-    return ((np.stack([G0.ravel(), G2.ravel()]), gxx), (np.stack([X1.ravel(), X3.ravel()]), gxy))
+def _whirl_family(p, phi, d, w, s):
+    """One damped (or undamped, p real) family's modal terms in whirl form: shapes (m, 16) and the
+    frequency functions of H_f and H_b. A root p of the family whirling with spin sign s (+1: the
+    J = ρI(ω² − 2|Ω|ω) family for Ω > 0) adds φφᵀ p/(d(p² − ω²)) to R_xx and s iω φφᵀ/(d(p² − ω²))
+    to R_xy (eqs. 51–54, 60–63), i.e. φφᵀ/(d(p − sω)) to H_f = R_xx − iR_xy and φφᵀ/(d(p + sω))
+    to H_b = R_xx + iR_xy."""
+    S = (phi[:, :, None] * phi[:, None, :]).reshape(-1, 16)
+    dp, dw = (d * p)[:, None], (s * d)[:, None] * w[None, :]
+    return S, 1.0 / (dp - dw), 1.0 / (dp + dw)
 
 
-def modal_blocks(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi: float, residual: bool):
-    """Planar (R_xx, R_xy), each (4, 4, n) (frequency last), of the modal sum at spin Omega (rad/s)
-    on w > 0 rad/s; ``residual`` adds the omitted modes (``tail_coefficients``)."""
-    return _modal(sec, w, Omega, n_modes, w_hi, residual)
-
-
-def modal_station(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi: float, residual: bool):
-    """The modal sum as the station-order segment receptance (8, 8, n), frequency last."""
-    return _modal(sec, w, Omega, n_modes, w_hi, residual, station=True)
-
-
-def _modal(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi, residual: bool, station=False):
+def _whirl_terms(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi, residual: bool):
+    """The modal sum's terms [(shapes (m, 16), g_f (m, n), g_b (m, n))]: H_f = Σ shapes.T g_f,
+    H_b = Σ shapes.T g_b, with H_f = R_xx − iR_xy, H_b = R_xx + iR_xy the receptances of the
+    whirl coordinates ux + i uy and ux − i uy (docs/physics.md). At Ω = 0, g_b is g_f."""
     gam = sec.loss_factor
     Oa = abs(float(Omega))
     sgn = -1.0 if Omega < 0 else 1.0
@@ -161,32 +87,83 @@ def _modal(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi, residual: b
     It = mA0 + mI0
     tt, rr = np.outer(t, t).ravel()[None], np.outer(rho, rho).ravel()[None]
     w2 = w * w
-    xx = [(tt, (-1.0 / (m * w2))[None] + 0j)]  # rigid translation (eq. 55)
-    xy = []
+    g = (-1.0 / (m * w2))[None] + 0j
+    terms = [(tt, g, g)]  # rigid translation (eq. 55)
     if Oa == 0.0:
-        xx.append((rr, (-1.0 / (It * w2))[None] + 0j))  # rigid rotation (eq. 56)
-        s0, gx, _ = _family_terms(n0, w, gam, False)
-        xx.append((s0, 2.0 * gx))  # forward and backward coincide
+        g = (-1.0 / (It * w2))[None] + 0j
+        terms.append((rr, g, g))  # rigid rotation (eq. 56)
+        wr, d, k, phi = n0.omega, n0.d, n0.k, n0.phi
+        p2 = wr * wr * (1.0 + 1j * gam * 2.0 * k / np.where(wr * d > 0, wr * d, 1.0))
+        g = (2.0 * wr / d)[:, None] / (p2[:, None] - w2[None, :])  # forward and backward coincide
+        terms.append(((phi[:, :, None] * phi[:, None, :]).reshape(-1, 16), g, g))
     else:
         fp = family_modes(sec, Oa, N, None)
         fm = family_modes(sec, -Oa, N, None)
         rigid_nut = bool(np.any(fp.nutation)) and np.array_equal(fp.phi[fp.nutation][0], rho)
-        if gam > 0:
-            sp, gxp, gyp = _damped_family_terms(sec, fp, w, rigid_nut, Oa, N)
-            sm, gxm, gym = _damped_family_terms(sec, fm, w, False, -Oa, N)
-        else:
-            sp, gxp, gyp = _family_terms(fp, w, gam, rigid_nut)
-            sm, gxm, gym = _family_terms(fm, w, gam, False)
-        xx += [(sp, gxp), (sm, gxm)]
-        xy += [(sp, sgn * gyp), (sm, -sgn * gym)]
+        for fam, spin, s in ((fp, Oa, sgn), (fm, -Oa, -sgn)):
+            if gam > 0:
+                p, phi, d = damped_modes(sec, spin, N)
+            else:
+                p, phi, d = fam.omega, fam.phi, fam.d
+            if spin > 0 and rigid_nut:
+                keep = ~fam.nutation
+                p, phi, d = p[keep], phi[keep], d[keep]
+            if p.size:
+                terms.append(_whirl_family(np.asarray(p), np.asarray(phi), np.asarray(d), w, s))
         Gam = 2.0 * sec.rho_i * Oa * L
         if rigid_nut:  # nutation at ω_n + the 1/ω rigid pole, combined without cancellation
             wn = float(fp.omega[fp.nutation][0])
-            xx.append((rr, (1.0 / (It * (wn * wn - w2)))[None] + 0j))
-            xy.append((rr, (sgn * 1j * wn * wn / (Gam * w * (wn * wn - w2)))[None]))
+            gx = 1.0 / (It * (wn * wn - w2))
+            gy = sgn * wn * wn / (Gam * w * (wn * wn - w2))
+            terms.append((rr, (gx + gy)[None] + 0j, (gx - gy)[None] + 0j))
         else:  # the rotational rigid-body pole at ω = 0 of a spinning segment is simple
-            xy.append((rr, (sgn * 1j / (Gam * w))[None]))
+            gy = sgn / (Gam * w)
+            terms.append((rr, gy[None] + 0j, -gy[None] + 0j))
     if residual:
-        rx, ry = _residual_terms(sec, Omega, n_modes, None if n_modes is not None else w_hi, w)
-        xx.append(rx), xy.append(ry)
-    return _combine(xx, xy, w.size, station)
+        terms.extend(_residual_terms(sec, Omega, n_modes, None if n_modes is not None else w_hi, w))
+    return terms, Oa == 0.0
+
+
+def _residual_terms(sec: Section, Omega: float, n_modes, w_hi, w: np.ndarray):
+    """Omitted modes with modal stiffness k_r(1 + iγ), to second order in ω/ω_r:
+    R_xx: G0/(1+iγ) + ω²G2/(1+iγ)², R_xy: iωX1/(1+iγ) + iω³X3/(1+iγ)², as whirl terms
+    (H_f = R_xx − iR_xy, H_b = R_xx + iR_xy)."""
+    G0, G2, X1, X3 = tail_coefficients(sec, float(Omega), n_modes, w_hi)
+    c = 1.0 + 1j * sec.loss_factor
+    w2 = w * w
+    gxx = np.stack([np.full(w.size, 1.0 / c), w2 / (c * c)])
+    gxy = np.stack([w / c, w * w2 / (c * c)])  # −i × the R_xy functions
+    return [(np.stack([G0.ravel(), G2.ravel()]), gxx, gxx),
+            (np.stack([X1.ravel(), X3.ravel()]), gxy, -gxy)]
+
+
+def _combine(terms, n, same):
+    """Σ shapes.T g as one matrix product over (terms × frequency) per whirl family:
+    (H_f, H_b), each (4, 4, n), frequency last."""
+    P = np.ascontiguousarray(np.concatenate([s for s, _, _ in terms]).T.astype(complex))  # (16, M)
+    Hf = (P @ np.concatenate([gf for _, gf, _ in terms])).reshape(4, 4, n)
+    if same:
+        return Hf, Hf
+    return Hf, (P @ np.concatenate([gb for _, _, gb in terms])).reshape(4, 4, n)
+
+
+def modal_whirl(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi: float, residual: bool):
+    """The modal sum as whirl receptances (H_f, H_b), each (4, 4, n) on [U1, Ψ1, U2, Ψ2],
+    frequency last: H_f = R_xx − iR_xy (coordinates ux + i uy, θy − iθx), H_b = R_xx + iR_xy.
+    At Ω = 0 both are the same array."""
+    terms, same = _whirl_terms(sec, w, Omega, n_modes, w_hi, residual)
+    return _combine(terms, w.size, same)
+
+
+def modal_blocks(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi: float, residual: bool):
+    """Planar (R_xx, R_xy), each (4, 4, n) (frequency last), of the modal sum at spin Omega (rad/s)
+    on w > 0 rad/s; ``residual`` adds the omitted modes (``tail_coefficients``)."""
+    Hf, Hb = modal_whirl(sec, w, Omega, n_modes, w_hi, residual)
+    return 0.5 * (Hf + Hb), 0.5j * (Hf - Hb)
+
+
+def modal_station(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi: float, residual: bool):
+    """The modal sum as the station-order segment receptance (8, 8, n), frequency last."""
+    from .timoshenko import station_t
+
+    return station_t(*modal_blocks(sec, w, Omega, n_modes, w_hi, residual))
