@@ -23,9 +23,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from . import batched as bt
-from .bearings import bearing_dynamic_stiffness_t, bearing_static_stiffness, modify_t
-from .coupling import joint_compliance_t, tip_t
-from .timoshenko import RPM_TO_RAD_S, section_of, segment_static_stiffness, segment_t
+from .bearings import bearing_static_stiffness, bearing_whirl_stiffness_t, modify_t
+from .coupling import (from_family_t, joint_compliance_t, tip_whirl_t, to_family_t,
+                       whirl_blocks_full)
+from .timoshenko import RPM_TO_RAD_S, section_of, segment_static_stiffness, segment_whirl_t
 
 __all__ = ["Assembly", "ToolTipFrf", "METHODS"]
 
@@ -63,6 +64,24 @@ def _speed(speed_rpm) -> float:
     if not math.isfinite(s):
         raise ValueError(f"speed_rpm: must be a finite number, got {speed_rpm!r}")
     return s
+
+
+def _nbytes(blocks) -> int:
+    """Bytes held by a segment's (H_f, H_b) (one array at Ω = 0, where they are the same)."""
+    return sum(h.nbytes for h in {id(h): h for h in blocks}.values())
+
+
+def _in_order(blocks, speed):
+    """A segment's (H_f, H_b) in the order of the family coordinates (coupling.family_transform):
+    at negative speed the H_b family whirls with the spin and comes first."""
+    return blocks[::-1] if speed < 0 else blocks
+
+
+def _expand(D, idx):
+    """(k, k, n) stiffness on the DOFs idx -> (4, 4, n)."""
+    out = np.zeros((4, 4, D.shape[-1]), dtype=complex)
+    out[np.ix_(idx, idx)] = D
+    return out
 
 
 def _joint_static(joint) -> np.ndarray:
@@ -173,7 +192,8 @@ class Assembly:
         """(n, 4, 4) direct receptance of spindle + bearings + holder at the holder's free end
         (the spindle nose if there is no holder), cached. Read-only array."""
         f = _frequency(frequency_hz)
-        R = bt.from_t(self._base(_speed(speed_rpm), f, self._method(method)))
+        s = _speed(speed_rpm)
+        R = bt.from_t(from_family_t(self._base(s, f, self._method(method)), np.sign(s)))
         R.setflags(write=False)
         return R
 
@@ -183,6 +203,8 @@ class Assembly:
         return method
 
     def _base(self, speed: float, f: np.ndarray, method: str) -> np.ndarray:
+        """(4, 4, n) free-end receptance of spindle + bearings + holder in whirl coordinates
+        (coupling.WHIRL_T), frequency last, cached."""
         key = (speed, self._grid_key(f), method)
         hit = self._cache.get(key)
         if hit is not None:
@@ -195,7 +217,7 @@ class Assembly:
         if np.any(pos):
             R[:, :, pos] = self._build_dynamic(speed, f[pos], method)
         if not np.all(pos):
-            R[:, :, ~pos] = self._build_static(speed)[:, :, None]
+            R[:, :, ~pos] = to_family_t(self._build_static(speed)[:, :, None], np.sign(speed))
         self._stats["spindle_builds"] += 1
         R.setflags(write=False)
         self._cache[key] = R
@@ -205,25 +227,39 @@ class Assembly:
 
     def _segment(self, seg, f, speed, method):
         sec = section_of(seg, self._material(seg))
-        return segment_t(sec, 2.0 * np.pi * f, speed * RPM_TO_RAD_S, method)
+        return _in_order(segment_whirl_t(sec, 2.0 * np.pi * f, speed * RPM_TO_RAD_S, method), speed)
 
     def _build_dynamic(self, speed, f, method):
-        """(4, 4, n) frequency-last receptance at the holder free end, f > 0."""
-        R = None
+        """(4, 4, n) whirl-coordinate receptance at the holder free end, f > 0.
+
+        Segments are axisymmetric, so each is two 4×4 family blocks and a coupling is 2×2 block
+        algebra; R stays family-diagonal (``iso``) until the first bearing, whose kx ≠ ky and cross
+        terms couple the families."""
+        R, iso = None, True
         for i, seg in enumerate(self._pieces):
-            A = self._segment(seg, f, speed, method)
+            Hf, Hb = self._segment(seg, f, speed, method)
             if i == 0:
-                for b in self._stations[0]:
-                    A = modify_t(A, range(4), bearing_dynamic_stiffness_t(b, f, speed))
-                R = A[4:, 4:]
+                if self._stations[0] and bearing_whirl_stiffness_t(self._stations[0], f[:1], speed)[1]:
+                    # bearings on end 1: modify the whole segment, keep end 2
+                    D, idx = bearing_whirl_stiffness_t(self._stations[0], f, speed)
+                    D = _expand(D, idx)
+                    A11, A12 = whirl_blocks_full(Hf, Hb, 0, 0), whirl_blocks_full(Hf, Hb, 0, 1)
+                    A21, A22 = whirl_blocks_full(Hf, Hb, 1, 0), whirl_blocks_full(Hf, Hb, 1, 1)
+                    X = bt.solve(bt.eye(4, f.size) + bt.mm(D, A11), bt.mm(D, A12))
+                    R, iso = A22 - bt.mm(A21, X), False
+                else:
+                    R = whirl_blocks_full(Hf, Hb, 1, 1)
             else:
-                R = tip_t(R, A)
-            for b in self._stations[i + 1]:
-                R = modify_t(R, range(4), bearing_dynamic_stiffness_t(b, f, speed))
+                R = tip_whirl_t(R, Hf, Hb, isotropic=iso)
+            if self._stations[i + 1]:
+                D, idx = bearing_whirl_stiffness_t(self._stations[i + 1], f, speed)
+                if idx:  # a bearing of zero stiffness and damping changes nothing
+                    R, iso = modify_t(R, idx, D), False
         for j, seg in enumerate(self.model.holder_segments):
-            A = self._segment(seg, f, speed, method)
+            Hf, Hb = self._segment(seg, f, speed, method)
             joint = self.model.holder_joint if j == 0 else None
-            R = tip_t(R, A, None if joint is None else joint_compliance_t(joint, f))
+            R = tip_whirl_t(R, Hf, Hb, None if joint is None else joint_compliance_t(joint, f),
+                            isotropic=iso)
         return R
 
     def _static_chain(self, speed):
@@ -272,8 +308,9 @@ class Assembly:
         else:
             if np.any(pos):
                 R[:, :, pos] = self._couple_tool(base[:, :, pos], tool, f[pos], speed, method)
-            R[:, :, ~pos] = self._static_tool(base[:, :, np.argmin(f)], tool)[:, :, None]
-        R = bt.from_t(R)
+            static_base = from_family_t(base[:, :, [np.argmin(f)]], np.sign(speed))[:, :, 0]
+            R[:, :, ~pos] = to_family_t(self._static_tool(static_base, tool)[:, :, None], np.sign(speed))
+        R = bt.from_t(from_family_t(R, np.sign(speed)))
         self._stats["tool_couplings"] += 1
         H = R[:, [0, 2]][:, :, [0, 2]]
         R.setflags(write=False)
@@ -287,22 +324,24 @@ class Assembly:
         if B is not None:
             self._seg_cache.move_to_end(key)
             return B
-        B = segment_t(sec, 2.0 * np.pi * f, speed * RPM_TO_RAD_S, method)
-        if B.nbytes <= self._seg_cache_limit:
-            B.setflags(write=False)
+        B = _in_order(segment_whirl_t(sec, 2.0 * np.pi * f, speed * RPM_TO_RAD_S, method), speed)
+        nbytes = _nbytes(B)
+        if nbytes <= self._seg_cache_limit:
+            for h in B:
+                h.setflags(write=False)
             self._seg_cache[key] = B
-            self._seg_cache_bytes += B.nbytes
+            self._seg_cache_bytes += nbytes
             while self._seg_cache_bytes > self._seg_cache_limit:
-                self._seg_cache_bytes -= self._seg_cache.popitem(last=False)[1].nbytes
+                self._seg_cache_bytes -= _nbytes(self._seg_cache.popitem(last=False)[1])
         return B
 
     def _couple_tool(self, base, tool, f, speed, method):
         Rt = base
         grid = self._grid_key(f)
         for j, seg in enumerate(tool.segments):
-            B = self._tool_segment(seg, f, grid, speed, method)
+            Hf, Hb = self._tool_segment(seg, f, grid, speed, method)
             joint = tool.joint if j == 0 else None
-            Rt = tip_t(Rt, B, None if joint is None else joint_compliance_t(joint, f))
+            Rt = tip_whirl_t(Rt, Hf, Hb, None if joint is None else joint_compliance_t(joint, f))
         return Rt
 
     def _static_tool(self, base_compliance, tool):

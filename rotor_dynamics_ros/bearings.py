@@ -20,7 +20,7 @@ import numpy as np
 from . import batched as bt
 
 __all__ = ["bearing_dynamic_stiffness", "bearing_static_stiffness", "structural_modification",
-           "bearing_dynamic_stiffness_t", "modify_t"]
+           "bearing_dynamic_stiffness_t", "bearing_whirl_stiffness_t", "modify_t"]
 
 
 def _speed(speed_rpm) -> float:
@@ -65,6 +65,27 @@ def bearing_dynamic_stiffness_t(bearing, frequency_hz, speed_rpm) -> np.ndarray:
     w = 2.0 * np.pi * np.asarray(frequency_hz, dtype=float)
     k, c = _kc(bearing, speed_rpm)
     return k[:, :, None] + 1j * c[:, :, None] * w[None, None, :]
+
+
+def bearing_whirl_stiffness_t(bearings, frequency_hz, speed_rpm):
+    """Summed dynamic stiffness (4, 4, n) of ``bearings`` (acting at one station, in parallel) in
+    family coordinates (``coupling.family_transform``): T (K + iωC) T⁻¹, and the DOFs it acts on
+    (rows or columns not all zero). An asymmetric bearing (kx ≠ ky, cross terms) couples the
+    forward and backward whirl families; a symmetric one does not."""
+    from .coupling import family_transform
+
+    T, Ti = family_transform(float(np.sign(_speed(speed_rpm))))
+    w = 2.0 * np.pi * np.asarray(frequency_hz, dtype=float)
+    k, c = np.zeros((4, 4)), np.zeros((4, 4))
+    for b in bearings:
+        kb, cb = _kc(b, speed_rpm)
+        k, c = k + kb, c + cb
+    kw, cw = T @ k @ Ti, T @ c @ Ti
+    nz = (np.abs(kw) + np.abs(cw)) > 0
+    idx = [i for i in range(4) if nz[i].any() or nz[:, i].any()]
+    kw, cw = kw[np.ix_(idx, idx)], cw[np.ix_(idx, idx)]
+    D = kw[:, :, None] + 1j * cw[:, :, None] * w[None, None, :]
+    return D, idx
 
 
 def modify_t(alpha: np.ndarray, idx, D: np.ndarray) -> np.ndarray:

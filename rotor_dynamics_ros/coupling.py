@@ -16,7 +16,8 @@ import numpy as np
 from . import batched as bt
 
 __all__ = ["couple_rigid", "couple_flexible", "tip_receptance", "joint_dynamic_stiffness",
-           "tip_t", "joint_compliance_t"]
+           "tip_t", "joint_compliance_t", "tip_whirl_t", "to_family_t", "from_family_t",
+           "family_transform", "whirl_blocks_full", "WHIRL_T", "WHIRL_T_INV", "PLANAR_T"]
 
 
 def _blocks(M: np.ndarray, name: str):
@@ -128,3 +129,110 @@ def tip_receptance(R_base_free_end: np.ndarray, B: np.ndarray, joint=None, frequ
         joint = joint_dynamic_stiffness(joint, frequency_hz)
     Cj = _joint_compliance(R.shape[0], joint)
     return bt.from_t(tip_t(bt.to_t(R), bt.to_t(B), None if Cj is None else bt.to_t(Cj)))
+
+
+# ---- family coordinates ---------------------------------------------------------------------------
+# Station (ux, θy, uy, θx) -> whirl (ux + i uy, θy − iθx, ux − i uy, θy + iθx): the forward and
+# backward families of an axisymmetric segment decouple there (R_w = T R T⁻¹ is block diagonal),
+# loads transform with the same T (Fx + i Fy, My − iMx, …), and T⁻¹ = Tᴴ/2. Without spin the two
+# planes decouple already in the real planar coordinates (ux, θy, uy, −θx) (T = T⁻¹ real), which keep
+# H_xy exactly zero for bearings without cross terms, so those are used at Ω = 0.
+WHIRL_T = np.array([[1, 0, 1j, 0], [0, 1, 0, -1j], [1, 0, -1j, 0], [0, 1, 0, 1j]])
+WHIRL_T_INV = WHIRL_T.conj().T / 2.0
+WHIRL_T_REV = WHIRL_T[[2, 3, 0, 1]]  # Ω < 0: the family whirling with the spin first
+PLANAR_T = np.diag([1.0, 1.0, 1.0, -1.0]).astype(complex)
+_INV2_TOL = 1e-2  # relative size of a 2×2 determinant below which a frequency is re-solved densely
+
+
+def family_transform(spin_sign: float):
+    """(T, T⁻¹) of the coordinates in which an axisymmetric segment is two 2-DOF-per-end blocks:
+    whirl coordinates when spinning (the family whirling with the spin first, so that reversing the
+    spin repeats the same arithmetic), planar (x–z, y–z) ones at Ω = 0."""
+    if spin_sign > 0:
+        return WHIRL_T, WHIRL_T_INV
+    if spin_sign < 0:
+        return WHIRL_T_REV, WHIRL_T_REV.conj().T / 2.0
+    return PLANAR_T, PLANAR_T
+
+
+def to_family_t(R: np.ndarray, spin_sign: float = 1.0) -> np.ndarray:
+    """Station-order (4, 4, n) receptance or stiffness -> family coordinates, T R T⁻¹."""
+    T, Ti = family_transform(spin_sign)
+    return np.einsum("ij,jkn,kl->iln", T, R, Ti, optimize=True)
+
+
+def from_family_t(Rw: np.ndarray, spin_sign: float = 1.0) -> np.ndarray:
+    """Family-coordinate (4, 4, n) -> station order (ux, θy, uy, θx), T⁻¹ R_w T."""
+    T, Ti = family_transform(spin_sign)
+    return np.einsum("ij,jkn,kl->iln", Ti, Rw, T, optimize=True)
+
+
+def _mm2(A, B):
+    """(2, 2, n) @ (2, 2, n) per frequency."""
+    return A[:, :1] * B[:1] + A[:, 1:] * B[1:]
+
+
+def _inv2(A, bad):
+    """Inverse of (2, 2, n) per frequency in closed form; ``bad`` (n,) is or-ed with the
+    frequencies whose determinant is tiny (the caller re-solves them densely)."""
+    p, q = A[0, 0] * A[1, 1], A[0, 1] * A[1, 0]
+    det = p - q
+    bad |= np.abs(det) <= _INV2_TOL * (np.abs(p) + np.abs(q))
+    r = 1.0 / np.where(bad, 1.0, det)
+    out = np.empty_like(A)
+    out[0, 0], out[1, 1] = A[1, 1] * r, A[0, 0] * r
+    out[0, 1], out[1, 0] = -A[0, 1] * r, -A[1, 0] * r
+    return out
+
+
+def tip_whirl_t(R: np.ndarray, Hf: np.ndarray, Hb: np.ndarray, Cj: np.ndarray | None = None,
+                isotropic: bool = False) -> np.ndarray:
+    """tip_t in whirl coordinates: R (4, 4, n) the base's free-end receptance (whirl order), the
+    segment's family blocks Hf, Hb (4, 4, n) on [U1, Ψ1, U2, Ψ2], an isotropic joint compliance
+    Cj (4, 4, n, diagonal) or None. Returns B22 − B21 (R + B11 + Cj)⁻¹ B12, (4, 4, n), whirl order.
+
+    The segment's blocks are family-diagonal, so the 4×4 inverse is done by 2×2 blocks (Schur
+    complement on the family partition, closed-form 2×2 inverses); ``isotropic`` (R itself
+    family-diagonal, no bearing yet) reduces it to one 2×2 solve per family."""
+    n = R.shape[-1]
+    bad = np.zeros(n, dtype=bool)
+    Sff, Sbb = R[:2, :2] + Hf[:2, :2], R[2:, 2:] + Hb[:2, :2]
+    if Cj is not None:
+        Sff = Sff + Cj[:2, :2]
+        Sbb = Sbb + Cj[2:, 2:]
+    F, G = Hf[:2, 2:], Hb[:2, 2:]
+    out = np.empty((4, 4, n), dtype=complex)
+    if isotropic:
+        out[:2, :2] = Hf[2:, 2:] - _mm2(Hf[2:, :2], _mm2(_inv2(Sff, bad), F))
+        out[2:, 2:] = Hb[2:, 2:] - _mm2(Hb[2:, :2], _mm2(_inv2(Sbb, bad), G))
+        out[:2, 2:] = 0.0
+        out[2:, :2] = 0.0
+    else:
+        Sfb, Sbf = R[:2, 2:], R[2:, :2]
+        a = _inv2(Sff, bad)
+        P1, P2 = _mm2(a, Sfb), _mm2(Sbf, a)
+        w = _inv2(Sbb - _mm2(Sbf, P1), bad)
+        wG = _mm2(w, G)
+        Y = _mm2(w, _mm2(P2, F))
+        # X = S⁻¹ diag(F, G) = [[aF + P1 Y, −P1 wG], [−Y, wG]]
+        out[:2, :2] = Hf[2:, 2:] - _mm2(Hf[2:, :2], _mm2(a, F) + _mm2(P1, Y))
+        out[:2, 2:] = _mm2(Hf[2:, :2], _mm2(P1, wG))
+        out[2:, :2] = _mm2(Hb[2:, :2], Y)
+        out[2:, 2:] = Hb[2:, 2:] - _mm2(Hb[2:, :2], wG)
+    if np.any(bad):  # near-singular block: the dense, pivoted solve at those frequencies
+        B11, B12, B21, B22 = (np.zeros((4, 4, int(bad.sum())), dtype=complex) for _ in range(4))
+        for blk, (r, c) in ((B11, (0, 0)), (B12, (0, 2)), (B21, (2, 0)), (B22, (2, 2))):
+            blk[:2, :2] = Hf[r:r + 2, c:c + 2][:, :, bad]
+            blk[2:, 2:] = Hb[r:r + 2, c:c + 2][:, :, bad]
+        S = R[:, :, bad] + B11 + (0.0 if Cj is None else Cj[:, :, bad])
+        X = np.moveaxis(np.linalg.solve(np.moveaxis(S, -1, 0), np.moveaxis(B12, -1, 0)), 0, -1)
+        out[:, :, bad] = B22 - bt.mm(B21, X)
+    return out
+
+
+def whirl_blocks_full(Hf: np.ndarray, Hb: np.ndarray, i: int, j: int) -> np.ndarray:
+    """The (4, 4, n) whirl-order block (end i, end j) of a segment from its family blocks."""
+    out = np.zeros((4, 4, Hf.shape[-1]), dtype=complex)
+    out[:2, :2] = Hf[2 * i:2 * i + 2, 2 * j:2 * j + 2]
+    out[2:, 2:] = Hb[2 * i:2 * i + 2, 2 * j:2 * j + 2]
+    return out

@@ -27,7 +27,7 @@ import numpy as np
 from .batched import from_t, to_t
 
 
-__all__ = ["segment_receptance", "segment_static_stiffness", "natural_frequencies", "Section",
+__all__ = ["segment_receptance", "segment_whirl_t", "segment_static_stiffness", "natural_frequencies", "Section",
            "section_of", "planar_to_station", "planar_static_stiffness",
            "cowper_shear_coefficient", "RPM_TO_RAD_S"]
 
@@ -230,23 +230,35 @@ def segment_t(sec: Section, omega: np.ndarray, Omega: float, method: str = "anal
               n_modes=None, residual: bool = True) -> np.ndarray:
     """segment_receptance in frequency-last layout (8, 8, n) from a Section; omega (n,) rad/s,
     Omega rad/s. NaN where omega == 0."""
+    Hf, Hb = segment_whirl_t(sec, omega, Omega, method, n_modes, residual)
+    return station_t(0.5 * (Hf + Hb), 0.5j * (Hf - Hb))
+
+
+def segment_whirl_t(sec: Section, omega: np.ndarray, Omega: float, method: str = "analytical",
+                    n_modes=None, residual: bool = True):
+    """The segment receptance in whirl coordinates: (H_f, H_b), each (4, 4, n) complex on the
+    planar [U1, Ψ1, U2, Ψ2], frequency last; omega (n,) rad/s, Omega rad/s. H_f relates
+    (ux + i uy, θy − iθx) to (Fx + i Fy, My − iMx) at both ends, H_b the conjugate pair:
+    H_f = R_xx − iR_xy, H_b = R_xx + iR_xy (the two whirl families, J = ρI(ω² ∓ 2Ωω)). An
+    axisymmetric segment's 8×8 receptance is these two 4×4 blocks. NaN where omega == 0."""
     pos = omega > 0
     if np.all(pos):
-        return _station_blocks(sec, omega, Omega, method, n_modes, residual)
-    out = np.full((8, 8, omega.size), np.nan, dtype=complex)
+        return _whirl_blocks(sec, omega, Omega, method, n_modes, residual)
+    out = [np.full((4, 4, omega.size), np.nan, dtype=complex) for _ in range(2)]
     if np.any(pos):
-        out[:, :, pos] = _station_blocks(sec, omega[pos], Omega, method, n_modes, residual)
-    return out
+        for o, h in zip(out, _whirl_blocks(sec, omega[pos], Omega, method, n_modes, residual)):
+            o[:, :, pos] = h
+    return tuple(out)
 
 
-def _station_blocks(sec, w, Omega, method, n_modes, residual):
+def _whirl_blocks(sec, w, Omega, method, n_modes, residual):
     if method == "exact":
-        xx, xy = _exact_blocks(sec, w, Omega, sec.loss_factor)
-        return station_t(to_t(xx), to_t(xy))
-    from .timoshenko_modal_sum import modal_station
+        Hf = to_t(_planar_exact(sec, w, Omega, sec.loss_factor))
+        return Hf, (Hf if Omega == 0.0 else to_t(_planar_exact(sec, w, -Omega, sec.loss_factor)))
+    from .timoshenko_modal_sum import modal_whirl
 
     w_hi = max(_W_HI_FACTOR * float(w.max()), 2.0 * math.pi * 2000.0)
-    return modal_station(sec, w, Omega, n_modes, w_hi, residual)
+    return modal_whirl(sec, w, Omega, n_modes, w_hi, residual)
 
 
 def segment_static_stiffness(segment, material) -> np.ndarray:
