@@ -33,7 +33,7 @@ import numpy as np
 
 from rotor_dynamics_ros import stability
 from rotor_dynamics_ros.assembly import Assembly
-from rotor_dynamics_ros.recommend import Recommendation, recommend, speed_dependent_boundary
+from rotor_dynamics_ros.recommend import Recommendation, _blend, recommend
 from rotor_dynamics_ros.stability_grid import refine_for_lobes
 from rotor_dynamics_ros.settings import (  # noqa: F401  (re-exported: the node and replay import them from here)
     _RANGES, MAX_FREQUENCY_POINTS, MAX_SPEED_RPM, METHODS, MILLING, Settings, check_speed,
@@ -42,6 +42,7 @@ from rotor_dynamics_ros.settings import (  # noqa: F401  (re-exported: the node 
 # Below this speed the recommendation uses the absolute stability limit (see Pipeline.recommendation).
 MIN_LOBE_SPEED_RPM = 2000.0
 JUMP = 0.10  # relative step between neighbouring boundary points treated as a discontinuity
+MIN_NODE_STEP = 0.125  # finest FRF-speed interval, relative to frf_speed_step_rpm (see Pipeline.boundary)
 BEST_SPEED_TIE = 0.02  # relative; as recommend.recommend's default tie_tolerance
 
 
@@ -89,6 +90,7 @@ class Pipeline:
         self._boundaries: OrderedDict = OrderedDict()
         self._boundary_cache_size = int(boundary_cache_size)
         self.boundary_computations = 0
+        self.boundary_frf_speeds: dict = {}  # (tool, cutting) -> the FRF speeds (k,) its boundary used
         # Whole results per (tool, speed): a tool change back to a tool already used at this speed.
         self._results: OrderedDict = OrderedDict()
         self._result_cache_size = 8
@@ -166,8 +168,12 @@ class Pipeline:
         """Speed-dependent stability boundary for `tool` on settings.boundary_speed_rpm (cached).
 
         FRFs at the settings.frf_speeds_rpm nodes, on the published frequency grid refined for the
-        lobes (`lobe_frf`); between nodes the node boundaries are interpolated in speed
-        (recommend.speed_dependent_boundary).
+        lobes (`lobe_frf`); between nodes the node boundaries are interpolated linearly in speed (as
+        recommend.speed_dependent_boundary). The gyroscopic shift of the bearing modes moves where a lobe
+        starts: where the two node boundaries of an interval disagree by more than JUMP at a speed inside
+        it, the interval is bisected (an FRF at its midpoint) down to MIN_NODE_STEP x the node step, and
+        where they still disagree the smaller depth is used (safe side). Default model, T2 at 33 750 rpm:
+        plain interpolation was 24 % above the FRF-at-that-speed reference (bench_lobe_accuracy.py).
         """
         tool = self.resolve_tool(tool)
         cutting = self.cutting_conditions(tool) if cutting is None else cutting
@@ -176,15 +182,52 @@ class Pipeline:
         if hit is not None:
             self._boundaries.move_to_end(key)
             return hit
-        s = self.settings
-        result = speed_dependent_boundary(lambda n: self.lobe_frf(tool, n, cutting), s.frf_speeds_rpm, cutting,
-                                          speed_rpm=s.boundary_speed_rpm, idle=False)
-        boundary = result.boundary  # the node lobes are large (K x 2 x n per node); keep only this
+        boundary = self._speed_dependent_boundary(tool, cutting)
         self.boundary_computations += 1
         self._boundaries[key] = boundary
         while len(self._boundaries) > self._boundary_cache_size:
-            self._boundaries.popitem(last=False)
+            self.boundary_frf_speeds.pop(self._boundaries.popitem(last=False)[0], None)
         return boundary
+
+    def _speed_dependent_boundary(self, tool, cutting) -> stability.Boundary:
+        s = self.settings
+        grid, nodes = s.boundary_speed_rpm, s.frf_speeds_rpm
+        lo = float(min(grid.min(), nodes[0]))
+
+        def node(speed):
+            # Added (bisection) speeds are one-off: their FRF comes from the near-cacheless assembly so
+            # that it never evicts the per-speed spindle receptances of the published grid.
+            frf = None if speed in nodes else self.refine_assembly.tool_tip_frf(
+                tool, speed, self._frequency_hz, method=s.method)
+            f, H = self.lobe_frf(tool, speed, cutting, frf=frf)
+            # only the boundary is kept: the lobes are large (K x 2 x m per node)
+            return stability.stability_boundary(stability.zoa_lobes(f, H, cutting, speed_min_rpm=lo), grid)
+
+        by_speed = {float(n): node(float(n)) for n in nodes}
+        todo = [(float(a), float(b)) for a, b in zip(nodes[:-1], nodes[1:])]
+        min_step = MIN_NODE_STEP * float(np.max(np.diff(nodes))) if nodes.size > 1 else 0.0
+        while todo:
+            a, b = todo.pop()
+            rows = (grid > a) & (grid < b)
+            da, db = by_speed[a].depth_limit_m[rows], by_speed[b].depth_limit_m[rows]
+            with np.errstate(invalid="ignore"):
+                split = np.any(np.maximum(da, db) > (1 + JUMP) * np.minimum(da, db))
+            if split and b - a > 1.5 * min_step:
+                mid = 0.5 * (a + b)
+                by_speed[mid] = node(mid)
+                todo += [(a, mid), (mid, b)]
+        speeds = np.array(sorted(by_speed))
+        depth, freq, lobe = _blend(speeds, [by_speed[x] for x in speeds], grid, np.arange(grid.size))
+        if speeds.size > 1:  # still disagreeing within the finest intervals: the smaller depth
+            j = np.clip(np.searchsorted(speeds, grid, side="right") - 1, 0, speeds.size - 2)
+            da = np.array([by_speed[speeds[k]].depth_limit_m[i] for i, k in enumerate(j)])
+            db = np.array([by_speed[speeds[k + 1]].depth_limit_m[i] for i, k in enumerate(j)])
+            with np.errstate(invalid="ignore"):
+                low = np.minimum(da, db)
+                jump = np.maximum(da, db) > (1 + JUMP) * low
+            depth = np.where(jump, low, depth)
+        self.boundary_frf_speeds[(tool, cutting)] = speeds
+        return stability.Boundary(grid, depth, freq, lobe, cutting, "rotating")
 
     def recommendation_in_range(self, speed: float, boundary, tool) -> Recommendation:
         """The recommendation at a speed inside [speed_min_rpm, speed_max_rpm], read from the

@@ -73,6 +73,7 @@ from rotor_dynamics_ros.assembly import Assembly  # noqa: E402
 from rotor_dynamics_ros.model import DEFAULT_MODEL_PATH, ModelError, Tool, Segment, load_model  # noqa: E402
 from rotor_dynamics_ros.pipeline import Pipeline  # noqa: E402
 from rotor_dynamics_ros.stability import boundary_from_frf  # noqa: E402
+from rotor_dynamics_ros.stability_grid import refine_for_lobes  # noqa: E402
 
 QUICK = Settings(speed_min_rpm=10000.0, speed_max_rpm=30000.0, frequency_step_hz=2.0)
 
@@ -103,14 +104,18 @@ def test_in_range_depth_matches_the_zoa_of_the_frf_at_that_very_speed(pipe, mode
     interpolated); the reference is the ZOA boundary of the FRF computed at the exact speed. Node
     interpolation measured at most 3.1 % on this model (docs/node.md), so 5 % is the tolerance where
     the boundary is continuous; across a jump (a lobe ending within one grid step) the node must err
-    on the safe side, never above the exact value by more than that."""
+    on the safe side, never above the exact value by more than that. Both use lobes refined in
+    frequency (stability_grid.refine_for_lobes; the fine-grid reference is checked further below)."""
     cutting = pipe.cutting_conditions(tool)
+    fresh = Assembly(model, cache_size=1)
     h = (QUICK.speed_max_rpm - QUICK.speed_min_rpm) / (QUICK.boundary_points - 1)
     continuous = 0
     for speed in (11234.0, 13750.0, 16250.0, 18750.0, 23456.0, 26250.0, 28750.0):
         r = pipe.compute(speed, tool)
-        rec, frf = r.recommendation, r.frf  # the FRF itself is checked against a fresh Assembly above
-        near = boundary_from_frf(frf.frequency_hz, frf.H, cutting, [speed - h, speed, speed + h]).depth_limit_m
+        rec = r.recommendation
+        f, H, _ = refine_for_lobes(lambda f: fresh.tool_tip_frf(tool, speed, f).H, QUICK.frequency_hz, cutting,
+                                   tol=QUICK.lobe_tol)
+        near = boundary_from_frf(f, H, cutting, [speed - h, speed, speed + h]).depth_limit_m
         exact = near[1]
         assert rec.critical_depth_m <= exact * 1.05, (tool, speed)
         if near.max() <= 1.1 * near.min():
@@ -119,12 +124,20 @@ def test_in_range_depth_matches_the_zoa_of_the_frf_at_that_very_speed(pipe, mode
     assert continuous >= 5  # most of these speeds are away from jumps
 
 
+def _refined(model, tool, speed, cutting):
+    """(f, H) at `speed` on the test grid refined for the lobes, from a fresh Assembly."""
+    fresh = Assembly(model, cache_size=1)
+    f, H, _ = refine_for_lobes(lambda f: fresh.tool_tip_frf(tool, speed, f).H, QUICK.frequency_hz, cutting,
+                               tol=QUICK.lobe_tol)
+    return f, H
+
+
 def test_outside_the_range_the_depth_is_the_exact_zoa(pipe, model):
     cutting = pipe.cutting_conditions("T1")
     for speed in (6000.0, 35000.0):
         r = pipe.compute(speed, "T1")
-        rec, frf = r.recommendation, r.frf
-        exact = boundary_from_frf(frf.frequency_hz, frf.H, cutting, [speed]).depth_limit_m[0]
+        rec = r.recommendation
+        exact = boundary_from_frf(*_refined(model, "T1", speed, cutting), cutting, [speed]).depth_limit_m[0]
         assert rec.critical_depth_m == pytest.approx(exact, rel=1e-9)
         assert QUICK.speed_min_rpm <= rec.best_speed_rpm <= QUICK.speed_max_rpm
 
@@ -133,8 +146,8 @@ def test_stopped_spindle_gets_the_absolute_stability_limit(pipe, model):
     """ZOA: every lobe's minimum touches the absolute limit min_f a_lim(f) and none goes below it, so
     the boundary of the 0 rpm FRF over any speed range is >= that value and comes close to it."""
     r = pipe.compute(0.0, "T1")
-    rec, frf0 = r.recommendation, r.frf
-    b = boundary_from_frf(frf0.frequency_hz, frf0.H, pipe.cutting_conditions("T1"), np.linspace(3000, 30000, 2000))
+    rec, cutting = r.recommendation, pipe.cutting_conditions("T1")
+    b = boundary_from_frf(*_refined(model, "T1", 0.0, cutting), cutting, np.linspace(3000, 30000, 2000))
     assert np.min(b.depth_limit_m) >= rec.critical_depth_m * (1 - 1e-9)
     assert np.min(b.depth_limit_m) <= rec.critical_depth_m * 1.05
     assert rec.lobe_index == -1 and rec.recommended_depth_m == pytest.approx(0.8 * rec.critical_depth_m)
@@ -183,3 +196,43 @@ def test_bad_tools_are_refused_naming_the_problem(pipe):
         pipe.compute(20000.0, tiny)
     with pytest.raises(ValueError, match="spindle_speed"):
         pipe.compute(math.nan, "T1")
+
+
+# ------------------------------------------------------------------ lobes against a fine frequency grid
+# The default model's bearing modes (262-371 Hz) are only 2.5-8 Hz wide (c = 10 N s/m); the reference is
+# the ZOA of the FRF computed at that very speed on a uniform 0.01 Hz grid there (>= 250 points per
+# half-power width) and 0.25 Hz elsewhere (the modes above 450 Hz are >= 30 Hz wide).
+def _reference_depth(model, tool, cutting, speed):
+    f = np.unique(np.concatenate([np.arange(0.25, 240.0, 0.25), np.arange(240.0, 400.0, 0.01),
+                                  np.arange(400.0, QUICK.frequency_max_hz + 1e-9, 0.25)]))
+    frf = Assembly(model, cache_size=1).tool_tip_frf(tool, speed, f)
+    return boundary_from_frf(f, frf.H, cutting, [speed]).depth_limit_m[0]
+
+
+@pytest.mark.parametrize("tool, speed, rel", [
+    ("T1", 20000.0, 0.01),   # an FRF node: only the frequency grid matters
+    ("T1", 23456.0, 0.015),  # between nodes: + the speed interpolation (<= 0.7 % for T1, docs/stability.md)
+    ("T1", 7250.0, 0.01),    # outside the range: the ZOA of the FRF at this speed
+    ("T2", 20000.0, 0.01),
+    ("T2", 38000.0, 0.01),
+])
+def test_depth_matches_a_fine_frequency_grid_reference(pipe, model, tool, speed, rel):
+    """On the 2 Hz published grid of these tests, the unrefined lobes miss the narrow bearing modes
+    (bench/bench_lobe_accuracy.py: up to 36 % at 7250 rpm even on 0.5 Hz); the pipeline bisects where
+    a lobe jumps (lobe_tol = 0.05) and lands within a percent of the fine-grid reference."""
+    assert QUICK.lobe_tol == 0.05
+    cutting = pipe.cutting_conditions(tool)
+    got = pipe.compute(speed, tool).recommendation.critical_depth_m
+    assert got == pytest.approx(_reference_depth(model, tool, cutting, speed), rel=rel)
+
+
+def test_refinement_leaves_the_spindle_cache_of_the_published_grid_alone(model):
+    """The refined frequencies go to a separate Assembly: after a whole boundary, every FRF node and
+    the current speed are still cached on the published grid, so a tool change builds no spindle."""
+    p = Pipeline(model, QUICK)
+    p.compute(20000.0, "T1")
+    assert p.refine_assembly.stats["spindle_builds"] > 0  # the refinement did evaluate added frequencies
+    builds = p.assembly.stats["spindle_builds"]
+    for speed in (*QUICK.frf_speeds_rpm, 20000.0):
+        p.frf("T2", speed)
+    assert p.assembly.stats["spindle_builds"] == builds
