@@ -78,6 +78,14 @@ def main(argv=None) -> int:
         result[f"full_{method}_s"] = best
         result[f"full_{method}_median_s"] = med
         rows.append((f"full assembly FRF, {method}", f.size, med, best))
+    # the same, but at a speed whose eigen-solutions are already cached (a fresh Assembly, so the
+    # spindle, holder and tool are still recoupled): what the cold figure costs beyond root finding
+    warm_speed = _new_speed()
+    Assembly(model).tool_tip_frf("T1", warm_speed, f)
+    med, best = _time(lambda: Assembly(model).tool_tip_frf("T1", warm_speed, f), rep)
+    result["full_analytical_eigen_cached_s"] = best
+    result["full_analytical_eigen_cached_median_s"] = med
+    rows.append(("full assembly FRF, analytical, eigen-solutions cached", f.size, med, best))
     fem_nodes = model_fem_system(model, "T1", SPEED).node_z.size
     med, best = _time(lambda: fem_tool_tip_frf(model, "T1", SPEED, f), max(1, rep // 2))
     result["full_fem_s"] = best

@@ -168,8 +168,13 @@ def from_family_t(Rw: np.ndarray, spin_sign: float = 1.0) -> np.ndarray:
 
 
 def _mm2(A, B):
-    """(2, 2, n) @ (2, 2, n) per frequency."""
-    return A[:, :1] * B[:1] + A[:, 1:] * B[1:]
+    """(2, 2, n) @ (2, 2, n) per frequency (entry by entry, into one output buffer)."""
+    out = np.empty((2, 2, A.shape[-1]), dtype=complex)
+    for i in range(2):
+        for j in range(2):
+            np.multiply(A[i, 0], B[0, j], out=out[i, j])
+            out[i, j] += A[i, 1] * B[1, j]
+    return out
 
 
 def _inv2(A, bad):

@@ -93,3 +93,32 @@ def test_bad_shapes_name_the_argument():
         tip_receptance(np.zeros((3, 4, 4)), A, Joint(1e8, 1e5))
     with pytest.raises(ValueError, match="joint_dynamic_stiffness"):
         couple_flexible(A, A, np.zeros((5, 4, 4)))
+
+
+def test_whirl_block_coupling_equals_station_coupling():
+    """tip_whirl_t (2×2 family blocks in whirl coordinates) against the plain 4×4 station-order
+    tip coupling, for a spinning segment on a base that mixes the families (asymmetric, cross-coupled
+    receptance, as after a bearing)."""
+    from rotor_dynamics_ros.coupling import (WHIRL_T, WHIRL_T_INV, from_family_t, tip_t, tip_whirl_t,
+                                             to_family_t)
+    from rotor_dynamics_ros.timoshenko import section_of, segment_t, segment_whirl_t
+
+    f = np.linspace(50.0, 4500.0, 300)
+    w, Om = 2 * np.pi * f, 30000.0 * 2 * np.pi / 60
+    sec = section_of(Segment(0.12, 0.05, 0.01), STEEL)
+    B = segment_t(sec, w, Om, "exact")
+    Hf, Hb = segment_whirl_t(sec, w, Om, "exact")
+    # an axisymmetric segment is block diagonal in whirl coordinates, end by end
+    for i in (0, 1):
+        for j in (0, 1):
+            Bw = to_family_t(B[4 * i:4 * i + 4, 4 * j:4 * j + 4])
+            np.testing.assert_allclose(Bw[:2, :2], Hf[2 * i:2 * i + 2, 2 * j:2 * j + 2], rtol=1e-12, atol=1e-20)
+            assert np.max(np.abs(Bw[:2, 2:])) < 1e-12 * np.max(np.abs(Bw))
+    rng = np.random.default_rng(3)
+    base = segment_t(section_of(Segment(0.3, 0.08), STEEL), w, Om, "exact")[4:, 4:]
+    base = base + 1e-8 * (rng.normal(size=(4, 4, 1)) + 1j * rng.normal(size=(4, 4, 1)))
+    ref = tip_t(base, B)
+    got = from_family_t(tip_whirl_t(to_family_t(base), Hf, Hb))
+    scale = np.abs(ref).max(axis=(0, 1))
+    assert np.max(np.abs(got - ref) / scale) < 1e-9
+    np.testing.assert_allclose(WHIRL_T @ WHIRL_T_INV, np.eye(4), atol=1e-15)
