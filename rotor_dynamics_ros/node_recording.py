@@ -1,6 +1,7 @@
 """Session recording hosted by the node (issue 6): every received and published message as raw CDR with
-its receive/publish time, the session configuration once, ~/start_recording and ~/stop_recording, and
-recorder errors on /diagnostics. A mixin of `RotorDynamicsNode` (ros_node.py)."""
+its receive/publish time, the session configuration at the start and again whenever a parameter change
+takes effect, ~/start_recording and ~/stop_recording, and recorder errors on /diagnostics. A mixin of
+`RotorDynamicsNode` (ros_node.py)."""
 from __future__ import annotations
 
 import json
@@ -17,8 +18,10 @@ class RecordingHost:
     # ------------------------------------------------------------------------------ recording
     def _record(self, topic: str, data: bytes, info, log_time_ns: int | None = None) -> None:
         rec = self._recorder
-        if rec is None or not rec.active:
+        if rec is None:
             return
+        # write() even when inactive: it returns False cheaply, and counts messages_dropped while
+        # recording is wanted but the file failed.
         publish_ns = None
         if info is not None:
             log_time_ns = info.get("received_timestamp") or None
@@ -28,9 +31,29 @@ class RecordingHost:
         except Exception as exc:  # the recorder reports disk errors through .error as well
             self.get_logger().error(f"recording: {exc}", throttle_duration_sec=5.0)
 
-    def session_config(self) -> dict:
-        return {"model_yaml": self.model.source_text, "model_file": os.path.abspath(self.model_file),
-                "parameters": json.dumps(self.parameters_dict(), sort_keys=True), "package_version": __version__}
+    def session_config(self, model=None, model_file=None, settings=None) -> dict:
+        """The `rotor_dynamics_session` metadata: model YAML and file, parameters (JSON), package version.
+        model/model_file/settings: the ones in force (default: the node's), because a change is recorded
+        when it takes effect, which may be before or after the parameter values themselves change."""
+        model = self.model if model is None else model
+        model_file = self.model_file if model_file is None else model_file
+        settings = self.pipeline.settings if settings is None else settings
+        params = self.parameters_dict()
+        params.update(settings.as_dict())
+        params["model_file"] = model_file
+        return {"model_yaml": model.source_text, "model_file": os.path.abspath(model_file),
+                "parameters": json.dumps(params, sort_keys=True, default=str), "package_version": __version__}
+
+    def _record_config(self, log_time_ns: int, model=None, model_file=None, settings=None) -> None:
+        """Record the configuration in force from `log_time_ns` on (replay --mode verify uses it for the
+        outputs logged after it)."""
+        rec = self._recorder
+        if rec is None:
+            return
+        try:
+            rec.record_config(self.session_config(model, model_file, settings), log_time_ns)
+        except Exception as exc:
+            self.get_logger().error(f"recording: configuration not recorded: {exc}")
 
     def _open_recorder(self, start: bool) -> None:
         from rotor_dynamics_ros.recording import SessionRecorder

@@ -200,6 +200,16 @@ class SessionRecorder:
             self._wake.set()
         return True
 
+    def record_config(self, config: Mapping, log_time_ns: int) -> None:
+        """Record a changed session configuration (same keys as ``config``) in force from log time
+        ``log_time_ns`` on: another ``rotor_dynamics_session`` metadata record with the extra key
+        ``log_time_ns``. It is queued in order with the messages (never blocks), and a file opened
+        later (rotation, restart) starts with it. ValueError names a bad key or value."""
+        meta = {**_session_metadata(config), "log_time_ns": str(int(log_time_ns))}
+        self._queue.append(("config", meta, threading.Event()))
+        if self._thread is None:  # not started yet: the first file starts with it
+            self._session = meta
+
     def flush(self) -> None:
         """Write everything queued and the open chunk to the file now (the thread does it periodically)."""
         with self._api_lock:
@@ -278,6 +288,10 @@ class SessionRecorder:
                     self._flush()
                 elif command == "channel" and self._writer is not None:
                     self._guard(self._register, arg)
+                elif command == "config":
+                    self._session = arg
+                    if self._writer is not None:
+                        self._guard(self._writer.add_metadata, SESSION_METADATA_NAME, arg)
             finally:
                 done.set()
 

@@ -4,6 +4,11 @@ The recorded inputs are walked in log-time order; ToolChange messages with segme
 tools; each recorded ToolTipFrf / CuttingRecommendation is recomputed with `Pipeline` (the node's
 computation) from its `tool_id` and `spindle_speed_rpm`, each StabilityLobes from its `tool_id`, and
 turned into a message with the node's own conversions, then compared field by field.
+
+Configuration: the node records a `rotor_dynamics_session` metadata record at the start and another,
+with a `log_time_ns` key, whenever a parameter change takes effect. Each output is recomputed with the
+configuration in force at its log time (the last record whose `log_time_ns` is not later; the first
+record, without the key, holds from the start). `--model` replaces the model of every configuration.
 """
 from __future__ import annotations
 
@@ -55,6 +60,7 @@ class VerifyReport:
         self.rows: dict[tuple, list] = {}  # (topic, field) -> [n, max_abs, max_rel, failures, first_bad]
         self.inputs = {"spindle_speed": 0, "tool_change": 0, "custom_tools": 0, "rejected": 0}
         self.outputs = 0
+        self.configurations = 1  # distinct recorded configurations used
         self.messages = 0
         self.seconds = 0.0
         self.compute_seconds = 0.0  # of which in Pipeline (recomputing the outputs)
@@ -75,7 +81,8 @@ class VerifyReport:
     def table(self) -> str:
         lines = [f"verify: {self.messages} messages ({self.inputs['spindle_speed']} spindle_speed, "
                  f"{self.inputs['tool_change']} tool_change with {self.inputs['custom_tools']} custom tools, "
-                 f"{self.inputs['rejected']} rejected inputs; {self.outputs} outputs recomputed) in "
+                 f"{self.inputs['rejected']} rejected inputs; {self.outputs} outputs recomputed with "
+                 f"{self.configurations} configuration{'s' if self.configurations != 1 else ''}) in "
                  f"{self.seconds:.2f} s ({self.messages / max(self.seconds, 1e-9):.0f} messages/s; "
                  f"{self.compute_seconds:.2f} s of it recomputing)",
                  f"{'topic':<18} {'field':<21} {'failed':>11} {'max |diff|':>10} {'max rel':>8} "
@@ -111,29 +118,43 @@ def verify(path, *, model_path=None, rtol: float = 1e-6, progress: bool = True) 
         from rotor_dynamics_ros.model import load_model, parse_model
         from rotor_dynamics_ros.pipeline import Pipeline, Settings, check_speed
 
-        config = session.session_config()
-        if config is None and model_path is None:
+        configs = recorded_configs(session)
+        if not configs and model_path is None:
             raise ReplayError(f"{path}: no {SESSION_METADATA_NAME!r} metadata record (not recorded by "
                               f"rotor_dynamics_node); pass --model to verify against a model")
-        config = config or {}
-        try:
-            params = json.loads(config.get("parameters") or "{}")
-        except ValueError as exc:
-            raise ReplayError(f"{path}: metadata parameters: not valid JSON: {exc}") from None
+        configs = configs or [(None, {})]
+        override = load_model(model_path) if model_path else None
         names = {f.name for f in dataclasses.fields(Settings)}
-        settings = Settings().validated(**{k: v for k, v in params.items() if k in names})
-        model = (load_model(model_path) if model_path else
-                 parse_model(config.get("model_yaml", ""), source=f"{path}: recorded model_yaml"))
-        pipeline = Pipeline(model, settings)
+        pipelines = []  # one per recorded configuration, in log-time order
+        for k, (since, config) in enumerate(configs):
+            try:
+                params = json.loads(config.get("parameters") or "{}")
+            except ValueError as exc:
+                raise ReplayError(f"{path}: metadata parameters (record {k}): not valid JSON: {exc}") from None
+            settings = Settings().validated(**{n: v for n, v in params.items() if n in names})
+            model = override or parse_model(config.get("model_yaml", ""), source=f"{path}: recorded model_yaml")
+            same = pipelines and pipelines[-1][1].model.source_text == model.source_text
+            if same and pipelines[-1][1].settings == settings:
+                continue  # a re-record of the same configuration (e.g. a recording parameter changed)
+            reuse = pipelines[-1][1].assembly if same and _same_grid(pipelines[-1][1].settings, settings) else None
+            pipelines.append((since, Pipeline(model, settings, assembly=reuse)))
+        report.configurations = len(pipelines)
+        pipeline = pipelines[0][1]
+        model = pipeline.model
+        config_index = 0
         classes = {t: message_class(t) for _, t in {**inputs, **outputs}.values()}
         custom: dict = {}  # tool id -> Tool defined by a recorded ToolChange
-        results: dict = {}  # (tool, speed) -> PipelineResult; the three outputs of one computation share it
+        results: dict = {}  # configuration -> {(tool, speed) -> PipelineResult}; one computation, three outputs
         ids = set(inputs) | set(outputs)
         bar = _Progress(sum(session.counts.get(i, 0) for i in ids), f"verify {path}", progress)
         t0 = None
         for channel, type_name, message in session.messages(ids):
             report.messages += 1
             bar.update(report.messages)
+            while config_index + 1 < len(pipelines) and pipelines[config_index + 1][0] <= message.log_time:
+                config_index += 1
+                pipeline = pipelines[config_index][1]
+                model = pipeline.model
             msg = deserialize_message(message.data, classes[type_name])
             if type_name == INPUT_TYPES[0]:
                 report.inputs["spindle_speed"] += 1
@@ -161,7 +182,8 @@ def verify(path, *, model_path=None, rtol: float = 1e-6, progress: bool = True) 
             try:
                 tool = custom.get(msg.tool_id) or pipeline.resolve_tool(msg.tool_id)
                 t_compute = time.perf_counter()
-                expected = _recompute(pipeline, results, tool, msg, type_name, conversions)
+                expected = _recompute(pipeline, results.setdefault(config_index, {}), tool, msg, type_name,
+                                      conversions)
                 report.compute_seconds += time.perf_counter() - t_compute
             except ValueError as exc:
                 report.add(channel.topic, "(recompute)", float("inf"), 0.0, False, f"{where}: {exc}")
@@ -171,6 +193,29 @@ def verify(path, *, model_path=None, rtol: float = 1e-6, progress: bool = True) 
         bar.update(report.messages, final=True)
     report.seconds = time.perf_counter() - t_start
     return report
+
+
+def recorded_configs(session) -> list:
+    """[(log_time_ns or None, config dict)] of every `rotor_dynamics_session` record, in force order."""
+    out = []
+    for record in session.reader.iter_metadata():
+        if record.name != SESSION_METADATA_NAME:
+            continue
+        config = dict(record.metadata)
+        since = config.pop("log_time_ns", None)
+        try:
+            since = None if since is None else int(since)
+        except ValueError:
+            raise ReplayError(f"{session.path}: metadata {SESSION_METADATA_NAME}.log_time_ns: not an integer: "
+                              f"{since!r}") from None
+        out.append((since, config))
+    first = [c for c in out if c[0] is None][:1]
+    timed = sorted((c for c in out if c[0] is not None), key=lambda c: c[0])
+    return first + timed if first else timed
+
+
+def _same_grid(a, b) -> bool:
+    return (a.frequency_step_hz, a.frequency_max_hz, a.method) == (b.frequency_step_hz, b.frequency_max_hz, b.method)
 
 
 def _recompute(pipeline, results, tool, msg, type_name, conversions):

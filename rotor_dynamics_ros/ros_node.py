@@ -12,7 +12,7 @@ import threading
 import time
 import traceback
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor, SetParametersResult
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -22,7 +22,9 @@ from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
 from rotor_dynamics_ros import conversions
+from rotor_dynamics_ros.inbox import LatestInbox  # noqa: F401  (node.LatestInbox)
 from rotor_dynamics_ros.model import DEFAULT_MODEL_PATH, load_model
+from rotor_dynamics_ros.node_diagnostics import DiagnosticsHost
 from rotor_dynamics_ros.node_recording import RecordingHost
 from rotor_dynamics_ros.pipeline import _RANGES, METHODS, MILLING, Pipeline, Settings, check_speed
 from rotor_dynamics_ros.recording import default_record_directory
@@ -44,56 +46,7 @@ _UNITS = {"frequency_max_hz": "Hz", "frequency_step_hz": "Hz", "speed_tolerance_
 RECORD_MAX_FILE_MB = (1.0, 1.0e6)
 
 
-class LatestInbox:
-    """Latest-wins input slots shared by the executor and the worker: one pending value per kind."""
-
-    def __init__(self):
-        self._cv = threading.Condition()
-        self._slots: dict = {}
-        self._closed = False
-        self.overwritten = 0
-        self.busy = False
-
-    def put(self, kind: str, value) -> None:
-        with self._cv:
-            self.overwritten += kind in self._slots
-            self._slots[kind] = value
-            self._cv.notify()
-
-    def take(self, block: bool = True):
-        """Return and clear all slots; wait for one if `block` ({} if not and none). None once closed."""
-        with self._cv:
-            while block and not self._slots and not self._closed:
-                self._cv.wait()
-            if self._closed:
-                return None
-            slots, self._slots = self._slots, {}
-            self.busy = True  # until done(): the worker is acting on what it took
-            return slots
-
-    def done(self) -> None:
-        with self._cv:
-            self.busy = False
-
-    def idle(self) -> bool:
-        with self._cv:
-            return not self._slots and not self.busy
-
-    def has(self, kind: str) -> bool:
-        with self._cv:
-            return kind in self._slots
-
-    def pending(self) -> int:
-        with self._cv:
-            return len(self._slots)
-
-    def close(self) -> None:
-        with self._cv:
-            self._closed = True
-            self._cv.notify_all()
-
-
-class RotorDynamicsNode(RecordingHost, Node):
+class RotorDynamicsNode(RecordingHost, DiagnosticsHost, Node):
     """The node. Construct with an rclpy `context`; call `close()` before `destroy_node()`."""
 
     def __init__(self, node_name: str = "rotor_dynamics_node", **kwargs):
@@ -113,6 +66,7 @@ class RotorDynamicsNode(RecordingHost, Node):
         self._recorder = None
         self._want_speed = None  # the latest valid speed received (executor thread)
         self._fast_key, self._fast_seq = None, 0  # tool changes answered on the executor thread
+        self._switching = False  # a new pipeline (settings/model) is being put in force by the worker
 
         settings = self._settings_from_parameters()
         model_file = self.get_parameter("model_file").value or DEFAULT_MODEL_PATH
@@ -222,6 +176,11 @@ class RotorDynamicsNode(RecordingHost, Node):
         names = {p.name for p in params}
         if {"record_directory", "record_max_file_mb", "record_enabled"} & names:
             self._apply_record_change(names)
+        if not names & ({f.name for f in dataclasses.fields(Settings)} | {"model_file"}):
+            # Nothing the computation uses changed (the worker records settings/model changes when they
+            # take effect): record the accepted parameters now.
+            with self._lock:
+                self._record_config(time.time_ns())
 
     # ------------------------------------------------------------------------------ inputs
     def _on_speed(self, data: bytes, info=None) -> None:
@@ -257,9 +216,13 @@ class RotorDynamicsNode(RecordingHost, Node):
         if rec is None:
             return
         with self._lock:
+            # Not once the worker has put new settings in force: the recorded configuration must hold
+            # for every output logged after it (replay --mode verify relies on it).
+            if pipeline is not self.pipeline or self._switching:
+                return
             self._fast_key = (tool, speed)
             self._fast_seq += 1
-        self._publish_recommendation(rec, tool, pipeline.settings)
+            self._publish_recommendation_locked(rec, tool, pipeline.settings)
 
     # ------------------------------------------------------------------------------ worker
     def _work(self) -> None:
@@ -297,6 +260,19 @@ class RotorDynamicsNode(RecordingHost, Node):
             pipeline = Pipeline(model, settings, assembly=pipeline.assembly if keep else None)
             tool = new_tool or (model.tool(tool.id) if model is not self.model else tool)
             force = True
+            with self._lock:  # from now on every output comes from the new pipeline, or none if it fails
+                self._switching = True
+                self._record_config(time.time_ns(), model, model_file, settings)
+        try:
+            self._compute_and_publish(job, pipeline, tool, force, seq)
+        except BaseException:
+            if "config" in job:  # the change did not take effect: the previous configuration holds again
+                with self._lock:
+                    self._switching = False
+                    self._record_config(time.time_ns())
+            raise
+
+    def _compute_and_publish(self, job, pipeline, tool, force, seq) -> None:
         if "tool" in job:
             tool, force = job["tool"], True
         speed = job.get("speed", self._speed)
@@ -336,7 +312,9 @@ class RotorDynamicsNode(RecordingHost, Node):
             self.model, self.model_file = job["config"][0], job["config"][1]
         if pipeline is not self.pipeline:  # new settings or model: warm the library again
             self._to_warm = [t for t in pipeline.model.tools if t != tool]
-        self.pipeline, self.tool = pipeline, tool
+        with self._lock:
+            self.pipeline, self.tool = pipeline, tool
+            self._switching = False
 
     # ------------------------------------------------------------------------------ outputs
     def _publish(self, pub, msg) -> None:
@@ -346,11 +324,14 @@ class RotorDynamicsNode(RecordingHost, Node):
 
     def _publish_recommendation(self, rec, tool, settings) -> None:
         with self._lock:
-            self.computations += 1  # counters first, so whoever sees the output sees them too
-            self.state = "ok"
-            self._publish(self.pub_depth, conversions.recommendation_to_message(
-                tool.id, rec, speed_min_rpm=settings.speed_min_rpm, speed_max_rpm=settings.speed_max_rpm,
-                feed_angle_deg=settings.feed_angle_deg, stamp=self.get_clock().now().to_msg()))
+            self._publish_recommendation_locked(rec, tool, settings)
+
+    def _publish_recommendation_locked(self, rec, tool, settings) -> None:
+        self.computations += 1  # counters first, so whoever sees the output sees them too
+        self.state = "ok"
+        self._publish(self.pub_depth, conversions.recommendation_to_message(
+            tool.id, rec, speed_min_rpm=settings.speed_min_rpm, speed_max_rpm=settings.speed_max_rpm,
+            feed_angle_deg=settings.feed_angle_deg, stamp=self.get_clock().now().to_msg()))
 
     def _publish_result(self, result, tool, settings) -> None:
         stamp = self.get_clock().now().to_msg()
@@ -377,52 +358,6 @@ class RotorDynamicsNode(RecordingHost, Node):
             self.last_error = text
             self.state = "error"
         self.publish_diagnostics()
-
-    def diagnostic_status(self) -> list:
-        stats = dict(self.pipeline.assembly.stats)
-        level = DiagnosticStatus.ERROR if self.state == "error" else DiagnosticStatus.OK
-        if self.state in ("starting", "computing") and level == DiagnosticStatus.OK:
-            level = DiagnosticStatus.OK
-        last = self.last_result
-        values = {
-            "state": self.state, "tool_id": self.tool.id,
-            "spindle_speed_rpm": "" if self._speed is None else f"{self._speed:.6g}",
-            "last_compute_time_s": f"{self.last_compute_s:.6f}", "computations": str(self.computations),
-            "speed_messages": str(self.speed_messages), "reused_within_tolerance": str(self.reused),
-            "coalesced": str(self.inbox.overwritten if hasattr(self, "inbox") else 0),
-            "cache_hits": str(stats.get("cache_hits", 0)), "cache_misses": str(stats.get("cache_misses", 0)),
-            "spindle_builds": str(stats.get("spindle_builds", 0)),
-            "tool_couplings": str(stats.get("tool_couplings", 0)),
-            "boundary_computations": str(self.pipeline.boundary_computations),
-            "errors": str(self.errors), "last_error": self.last_error,
-            "critical_depth_m": "" if last is None else f"{last.recommendation.critical_depth_m:.6g}",
-        }
-        main = DiagnosticStatus(level=level, name=f"{self.get_name()}: pipeline", hardware_id="",
-                                message=self.state if level == DiagnosticStatus.OK else self.last_error,
-                                values=[KeyValue(key=k, value=v) for k, v in values.items()])
-        rec = self._recorder
-        rec_error = str(getattr(rec, "error", "") or "") if rec is not None else ""
-        rec_values = {"active": str(bool(rec is not None and rec.active)),
-                      "path": str(getattr(rec, "path", "") or "") if rec is not None else "",
-                      "messages_written": str(getattr(rec, "messages_written", 0)) if rec is not None else "0",
-                      "error": rec_error}
-        recording = DiagnosticStatus(
-            level=DiagnosticStatus.ERROR if rec_error else DiagnosticStatus.OK,
-            name=f"{self.get_name()}: recording", hardware_id="",
-            message=rec_error or ("recording" if rec is not None and rec.active else "not recording"),
-            values=[KeyValue(key=k, value=v) for k, v in rec_values.items()])
-        return [main, recording]
-
-    def publish_diagnostics(self) -> None:
-        if not self.context.ok():
-            return
-        msg = DiagnosticArray()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.status = self.diagnostic_status()
-        try:
-            self._publish(self.pub_diag, msg)
-        except Exception:  # shutting down
-            pass
 
     # ------------------------------------------------------------------------------ lifecycle
     def close(self) -> None:

@@ -1,0 +1,55 @@
+"""The node's latest-wins input slots (pure threading, no ROS): the executor thread puts, the worker takes
+everything pending at once, so a burst of inputs leads to a few recomputations and the queue cannot
+grow (docs/node.md, "Threads, coalescing, caches")."""
+from __future__ import annotations
+
+import threading
+
+
+class LatestInbox:
+    """Latest-wins input slots shared by the executor and the worker: one pending value per kind."""
+
+    def __init__(self):
+        self._cv = threading.Condition()
+        self._slots: dict = {}
+        self._closed = False
+        self.overwritten = 0
+        self.busy = False
+
+    def put(self, kind: str, value) -> None:
+        with self._cv:
+            self.overwritten += kind in self._slots
+            self._slots[kind] = value
+            self._cv.notify()
+
+    def take(self, block: bool = True):
+        """Return and clear all slots; wait for one if `block` ({} if not and none). None once closed."""
+        with self._cv:
+            while block and not self._slots and not self._closed:
+                self._cv.wait()
+            if self._closed:
+                return None
+            slots, self._slots = self._slots, {}
+            self.busy = True  # until done(): the worker is acting on what it took
+            return slots
+
+    def done(self) -> None:
+        with self._cv:
+            self.busy = False
+
+    def idle(self) -> bool:
+        with self._cv:
+            return not self._slots and not self.busy
+
+    def has(self, kind: str) -> bool:
+        with self._cv:
+            return kind in self._slots
+
+    def pending(self) -> int:
+        with self._cv:
+            return len(self._slots)
+
+    def close(self) -> None:
+        with self._cv:
+            self._closed = True
+            self._cv.notify_all()
