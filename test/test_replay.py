@@ -416,3 +416,75 @@ def test_replay_executable_publishes_to_another_process(tmp_path, ros_context):
     assert f"replay: published 22 messages from {path}" in out
     assert "replay" in err and "22/22 messages" in err  # the progress line's final state
     assert listener.speeds == SPEEDS and [t.tool_id for t in listener.tools] == ["T1", "T2"]
+
+
+def test_verify_uses_the_configuration_in_force_after_a_parameter_change(ros_domain_id, tmp_path, monkeypatch):
+    """Kt and Kr are changed mid-session (same ratio Kr/Kt, so the ZOA eigenvalues are unchanged and
+    every depth limit scales exactly as 1/Kt: a_lim = -2 pi Lambda_R (1 + kappa^2) / (N Kt)). The node
+    records the new configuration when it takes effect and verify recomputes each output with the
+    configuration in force at its log time, so it passes; with only the first one it could not."""
+    if not _node_available():
+        pytest.skip("the node's physics (assembly) is not there yet")
+    import json
+
+    import rclpy
+    from mcap.reader import make_reader
+    from rclpy.context import Context
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+
+    from rotor_dynamics_ros.node import RotorDynamicsNode
+    from rotor_dynamics_ros.replay_verify import verify
+
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=ros_domain_id)
+    params = [Parameter("record_directory", value=str(tmp_path))] + [Parameter(k, value=v) for k, v in FAST.items()]
+    node = RotorDynamicsNode(context=ctx, namespace="/cfg", parameter_overrides=params)
+    cnc = Cnc(ctx, namespace="/cfg", name="cnc_cfg")
+    ex = SingleThreadedExecutor(context=ctx)
+    ex.add_node(node)
+    ex.add_node(cnc.node)
+
+    def spin_until(cond, timeout=60.0, resend=None):
+        end, sent = time.monotonic() + timeout, 0.0
+        while time.monotonic() < end and not cond():
+            if resend is not None and time.monotonic() - sent > 1.0:  # best-effort speed vs discovery
+                resend()
+                sent = time.monotonic()
+            ex.spin_once(timeout_sec=0.02)
+        return cond()
+
+    def recs(speed):
+        return [r for r in cnc.recs if r.tool_id == "T1" and r.spindle_speed_rpm == speed]
+
+    try:
+        assert spin_until(lambda: cnc.speed.get_subscription_count() > 0)
+        assert spin_until(lambda: recs(12000.0), resend=lambda: cnc.speed.publish(Float64(data=12000.0)))
+        result = node.set_parameters_atomically([Parameter("kt", value=800e6), Parameter("kr", value=128e6)])
+        assert result.successful, result.reason
+        assert spin_until(lambda: len(recs(12000.0)) >= 2)  # recomputed at the current speed
+        assert spin_until(lambda: recs(16000.0), resend=lambda: cnc.speed.publish(Float64(data=16000.0)))
+        rejected = node.set_parameters([Parameter("safety_factor", value=2.0)])[0]
+        assert not rejected.successful  # a rejected change records nothing
+        path = node._recorder.path
+    finally:
+        ex.shutdown()
+        node.close()
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+    before, after = recs(12000.0)[0], recs(12000.0)[-1]
+    assert after.critical_depth_m == pytest.approx(before.critical_depth_m * 625e6 / 800e6, rel=1e-9)
+    with open(path, "rb") as fh:  # the configuration records, read with the plain mcap reader
+        records = [dict(m.metadata) for m in make_reader(fh).iter_metadata() if m.name == "rotor_dynamics_session"]
+    assert len(records) == 2, records
+    assert "log_time_ns" not in records[0] and int(records[1]["log_time_ns"]) > 0
+    assert json.loads(records[0]["parameters"])["kt"] == 625e6 and json.loads(records[1]["parameters"])["kt"] == 800e6
+    report = verify(path, progress=False)
+    assert report.ok, report.table()
+    assert report.configurations == 2 and report.outputs >= 6
+    from rotor_dynamics_ros import replay_verify
+
+    first_only = replay_verify.recorded_configs
+    monkeypatch.setattr(replay_verify, "recorded_configs", lambda session: first_only(session)[:1])
+    stale = verify(path, progress=False)  # the start-up configuration for every output
+    assert not stale.ok and any(f == "critical_depth_m" and row[3] for (_, f), row in stale.rows.items()), stale.table()
