@@ -36,6 +36,7 @@ class DiagnosticsHost:
         rec_values = {"active": str(bool(rec is not None and rec.active)),
                       "path": str(getattr(rec, "path", "") or "") if rec is not None else "",
                       "messages_written": str(getattr(rec, "messages_written", 0)) if rec is not None else "0",
+                      "messages_dropped": str(getattr(rec, "messages_dropped", 0)) if rec is not None else "0",
                       "error": rec_error}
         recording = DiagnosticStatus(
             level=DiagnosticStatus.ERROR if rec_error else DiagnosticStatus.OK,

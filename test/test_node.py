@@ -452,5 +452,8 @@ def test_recorder_errors_are_reported_and_the_node_keeps_answering(rig, tmp_path
     _answer_for(probe, spin_until, 16000.0)
     assert spin_until(lambda: recording_status() is not None and recording_status().level == DiagnosticStatus.ERROR
                       and "not_a_directory" in recording_status().message, 10.0)
+    # every message the node received or published meanwhile was offered to the recorder and counted lost
+    dropped = lambda: int({kv.key: kv.value for kv in recording_status().values}["messages_dropped"])  # noqa: E731
+    assert spin_until(lambda: dropped() >= 3, 10.0)  # the speed, the recommendation, the FRF (and diagnostics)
     st, _ = probe.pipeline_status()
     assert st.level == DiagnosticStatus.OK  # the computation itself is fine
