@@ -201,7 +201,23 @@ def core_reference(repeats: int = 3) -> dict:
         new.append(t1 - t0)
         swap.append(t2 - t1)
         lobes.append(t3 - t2)
-    return {"frequencies": int(f.size), "frf_new_speed_s": float(np.median(new)),
+    # Outside [speed_min, speed_max] the depth comes from the lobes of the FRF at that speed, refined in
+    # frequency (Pipeline.lobe_frf); inside it from the precomputed speed-dependent boundary.
+    pipe = Pipeline(model, settings)
+    t0 = time.perf_counter()
+    pipe.boundary("T1")
+    boundary_s = time.perf_counter() - t0
+    outside, refine = [], []
+    for i in range(repeats):
+        speed = 42000.0 + 1500.0 * i
+        outside.append(pipe.compute(speed, "T1").timings["to_recommendation_s"])
+        t0 = time.perf_counter()
+        pipe.lobe_frf("T1", speed, cut)
+        refine.append(time.perf_counter() - t0)
+    return {"boundary_T1_cold_s": boundary_s, "boundary_frf_speeds": int(next(iter(pipe.boundary_frf_speeds.values())).size),
+            "outside_range_new_speed_to_recommendation_s": float(np.median(outside)),
+            "lobe_refinement_s": float(np.median(refine)),
+            "frequencies": int(f.size), "frf_new_speed_s": float(np.median(new)),
             "frf_tool_swap_cached_speed_s": float(np.median(swap)), "zoa_lobes_current_speed_s": float(np.median(lobes))}
 
 
@@ -247,7 +263,10 @@ def main(argv=None) -> int:
               f"exit status {s['exit_status']}")
     print(f"core share without DDS ({core['frequencies']} frequencies): FRF at a new speed "
           f"{1e3 * core['frf_new_speed_s']:.0f} ms, tool swap at a cached speed {1e3 * core['frf_tool_swap_cached_speed_s']:.0f} ms, "
-          f"ZOA lobes at the current speed {1e3 * core['zoa_lobes_current_speed_s']:.0f} ms")
+          f"ZOA lobes at the current speed {1e3 * core['zoa_lobes_current_speed_s']:.0f} ms; lobe refinement "
+          f"{1e3 * core['lobe_refinement_s']:.0f} ms; new speed outside the range -> recommendation "
+          f"{1e3 * core['outside_range_new_speed_to_recommendation_s']:.0f} ms (budget {1e3 * BUDGET_SPEED_S:.0f}); "
+          f"T1 boundary from cold {core['boundary_T1_cold_s']:.1f} s ({core['boundary_frf_speeds']} FRF speeds)")
     print(f"load average at start (1/5/15 min): {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} on {os.cpu_count()} cpus")
     result = {"benchmark": "node", "core_reference": core, "load_average_at_start": load, "machine": {"python": platform.python_version(), "cpus": os.cpu_count(),
                                                 "platform": platform.platform()},

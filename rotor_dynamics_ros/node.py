@@ -24,7 +24,7 @@ Publishes:   tool_tip_frf (ToolTipFrf), stable_depth (CuttingRecommendation),
 Services:    ~/start_recording, ~/stop_recording (std_srvs/Trigger)
 Parameters:  model_file, initial_tool, frequency_max_hz, frequency_step_hz, speed_tolerance_rpm,
              teeth, kt, kr, radial_depth, milling, safety_factor, speed_min_rpm, speed_max_rpm,
-             feed_angle_deg, method, frf_speed_step_rpm, boundary_points,
+             feed_angle_deg, method, frf_speed_step_rpm, boundary_points, lobe_tol,
              record_enabled, record_directory, record_max_file_mb   (units and ranges: docs/node.md)
 
 options:
