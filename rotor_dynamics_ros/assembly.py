@@ -24,7 +24,7 @@ import numpy as np
 
 from . import batched as bt
 from .bearings import bearing_static_stiffness, bearing_whirl_stiffness_t, modify_t
-from .coupling import (from_family_t, joint_compliance_t, tip_whirl_t, to_family_t,
+from .coupling import (couple_family_t, from_family_t, joint_compliance_t, tip_whirl_t, to_family_t,
                        whirl_blocks_full)
 from .timoshenko import RPM_TO_RAD_S, section_of, segment_static_stiffness, segment_whirl_t
 
@@ -325,24 +325,44 @@ class Assembly:
             self._seg_cache.move_to_end(key)
             return B
         B = _in_order(segment_whirl_t(sec, 2.0 * np.pi * f, speed * RPM_TO_RAD_S, method), speed)
-        nbytes = _nbytes(B)
-        if nbytes <= self._seg_cache_limit:
-            for h in B:
-                h.setflags(write=False)
-            self._seg_cache[key] = B
-            self._seg_cache_bytes += nbytes
-            while self._seg_cache_bytes > self._seg_cache_limit:
-                self._seg_cache_bytes -= _nbytes(self._seg_cache.popitem(last=False)[1])
+        self._remember(key, B)
         return B
 
     def _couple_tool(self, base, tool, f, speed, method):
-        Rt = base
+        """The tool's segments are first chained into one two-end receptance per whirl family
+        (2×2 algebra, cached per tool geometry and speed), then coupled to the cached base once."""
         grid = self._grid_key(f)
-        for j, seg in enumerate(tool.segments):
-            Hf, Hb = self._tool_segment(seg, f, grid, speed, method)
-            joint = tool.joint if j == 0 else None
-            Rt = tip_whirl_t(Rt, Hf, Hb, None if joint is None else joint_compliance_t(joint, f))
-        return Rt
+        Cf, Cb = self._tool_chain(tool, f, grid, speed, method)
+        Cj = None if tool.joint is None else joint_compliance_t(tool.joint, f)
+        return tip_whirl_t(base, Cf, Cb, Cj)
+
+    def _tool_chain(self, tool, f, grid, speed, method):
+        secs = tuple(section_of(seg, self._material(seg)) for seg in tool.segments)
+        key = ("chain", secs, speed, grid, method)
+        hit = self._seg_cache.get(key)
+        if hit is not None:
+            self._seg_cache.move_to_end(key)
+            return hit
+        blocks = [self._tool_segment(seg, f, grid, speed, method) for seg in tool.segments]
+        Cf, Cb = blocks[0]
+        same = Cf is Cb
+        for Hf, Hb in blocks[1:]:
+            Cf = couple_family_t(Cf, Hf)
+            Cb = Cf if same else couple_family_t(Cb, Hb)
+        out = (Cf, Cb)
+        if len(blocks) > 1:
+            self._remember(key, out)
+        return out
+
+    def _remember(self, key, blocks):
+        nbytes = _nbytes(blocks)
+        if nbytes <= self._seg_cache_limit:
+            for h in blocks:
+                h.setflags(write=False)
+            self._seg_cache[key] = blocks
+            self._seg_cache_bytes += nbytes
+            while self._seg_cache_bytes > self._seg_cache_limit:
+                self._seg_cache_bytes -= _nbytes(self._seg_cache.popitem(last=False)[1])
 
     def _static_tool(self, base_compliance, tool):
         try:

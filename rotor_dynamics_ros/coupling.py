@@ -16,7 +16,7 @@ import numpy as np
 from . import batched as bt
 
 __all__ = ["couple_rigid", "couple_flexible", "tip_receptance", "joint_dynamic_stiffness",
-           "tip_t", "joint_compliance_t", "tip_whirl_t", "to_family_t", "from_family_t",
+           "tip_t", "joint_compliance_t", "tip_whirl_t", "couple_family_t", "to_family_t", "from_family_t",
            "family_transform", "whirl_blocks_full", "WHIRL_T", "WHIRL_T_INV", "PLANAR_T"]
 
 
@@ -155,75 +155,117 @@ def family_transform(spin_sign: float):
     return PLANAR_T, PLANAR_T
 
 
+def _kron_maps(spin_sign: float):
+    """(16, 16) maps of the row-major flattened 4×4: vec(A X B) = (A ⊗ Bᵀ) vec(X), so a change
+    of coordinates over all frequencies is one matrix product."""
+    T, Ti = family_transform(spin_sign)
+    return np.kron(T, Ti.T), np.kron(Ti, T.T)
+
+
+_KRON = {s: _kron_maps(s) for s in (-1.0, 0.0, 1.0)}
+
+
 def to_family_t(R: np.ndarray, spin_sign: float = 1.0) -> np.ndarray:
     """Station-order (4, 4, n) receptance or stiffness -> family coordinates, T R T⁻¹."""
-    T, Ti = family_transform(spin_sign)
-    return np.einsum("ij,jkn,kl->iln", T, R, Ti, optimize=True)
+    n = R.shape[-1]
+    return (_KRON[float(np.sign(spin_sign))][0] @ np.asarray(R, dtype=complex).reshape(16, n)).reshape(4, 4, n)
 
 
 def from_family_t(Rw: np.ndarray, spin_sign: float = 1.0) -> np.ndarray:
     """Family-coordinate (4, 4, n) -> station order (ux, θy, uy, θx), T⁻¹ R_w T."""
-    T, Ti = family_transform(spin_sign)
-    return np.einsum("ij,jkn,kl->iln", Ti, Rw, T, optimize=True)
+    n = Rw.shape[-1]
+    return (_KRON[float(np.sign(spin_sign))][1] @ Rw.reshape(16, n)).reshape(4, 4, n)
 
 
-def _mm2(A, B):
-    """(2, 2, n) @ (2, 2, n) per frequency (entry by entry, into one output buffer)."""
-    out = np.empty((2, 2, A.shape[-1]), dtype=complex)
+def _blk(A, r, c):
+    """2×2 block of a (4, 4, n) array as nested lists of its (n,) entry rows (views)."""
+    return [[A[r, c], A[r, c + 1]], [A[r + 1, c], A[r + 1, c + 1]]]
+
+
+def _mm2(A, B, tmp):
+    """2×2 block product per frequency on nested-list blocks; tmp: an (n,) scratch buffer."""
+    out = [[None, None], [None, None]]
     for i in range(2):
         for j in range(2):
-            np.multiply(A[i, 0], B[0, j], out=out[i, j])
-            out[i, j] += A[i, 1] * B[1, j]
+            c = np.multiply(A[i][0], B[0][j])
+            np.multiply(A[i][1], B[1][j], out=tmp)
+            c += tmp
+            out[i][j] = c
     return out
 
 
 def _inv2(A, bad):
-    """Inverse of (2, 2, n) per frequency in closed form; ``bad`` (n,) is or-ed with the
+    """Inverse of a 2×2 block per frequency in closed form; ``bad`` (n,) is or-ed with the
     frequencies whose determinant is tiny (the caller re-solves them densely)."""
-    p, q = A[0, 0] * A[1, 1], A[0, 1] * A[1, 0]
+    p, q = A[0][0] * A[1][1], A[0][1] * A[1][0]
     det = p - q
     bad |= np.abs(det) <= _INV2_TOL * (np.abs(p) + np.abs(q))
-    r = 1.0 / np.where(bad, 1.0, det)
-    out = np.empty_like(A)
-    out[0, 0], out[1, 1] = A[1, 1] * r, A[0, 0] * r
-    out[0, 1], out[1, 0] = -A[0, 1] * r, -A[1, 0] * r
+    r = np.divide(1.0, det, out=det, where=~bad)
+    r[bad] = 1.0
+    return [[A[1][1] * r, -A[0][1] * r], [-A[1][0] * r, A[0][0] * r]]
+
+
+def _plus(A, B, Cd=None):
+    """A + B (+ diagonal entries Cd) on nested-list blocks."""
+    out = [[A[i][j] + B[i][j] for j in range(2)] for i in range(2)]
+    if Cd is not None:
+        out[0][0] += Cd[0]
+        out[1][1] += Cd[1]
     return out
+
+
+def _put(out, r, c, A, minus=False, base=None):
+    """Write base − A (or A, −A) into the 2×2 block (r, c) of out (4, 4, n)."""
+    for i in range(2):
+        for j in range(2):
+            if base is not None:
+                np.subtract(base[i][j], A[i][j], out=out[r + i, c + j])
+            elif minus:
+                np.negative(A[i][j], out=out[r + i, c + j])
+            else:
+                out[r + i, c + j] = A[i][j]
 
 
 def tip_whirl_t(R: np.ndarray, Hf: np.ndarray, Hb: np.ndarray, Cj: np.ndarray | None = None,
                 isotropic: bool = False) -> np.ndarray:
-    """tip_t in whirl coordinates: R (4, 4, n) the base's free-end receptance (whirl order), the
-    segment's family blocks Hf, Hb (4, 4, n) on [U1, Ψ1, U2, Ψ2], an isotropic joint compliance
-    Cj (4, 4, n, diagonal) or None. Returns B22 − B21 (R + B11 + Cj)⁻¹ B12, (4, 4, n), whirl order.
+    """tip_t in family coordinates: R (4, 4, n) the base's free-end receptance (``to_family_t``
+    order), the segment's family blocks Hf, Hb (4, 4, n) on [U1, Ψ1, U2, Ψ2], an isotropic joint
+    compliance Cj (4, 4, n, diagonal) or None. Returns B22 − B21 (R + B11 + Cj)⁻¹ B12, (4, 4, n).
 
     The segment's blocks are family-diagonal, so the 4×4 inverse is done by 2×2 blocks (Schur
-    complement on the family partition, closed-form 2×2 inverses); ``isotropic`` (R itself
-    family-diagonal, no bearing yet) reduces it to one 2×2 solve per family."""
+    complement on the family partition, closed-form 2×2 inverses), entry by entry over frequency;
+    ``isotropic`` (R itself family-diagonal, no bearing yet) reduces it to one 2×2 solve per
+    family. Frequencies where a 2×2 pivot block is near singular are re-solved densely."""
     n = R.shape[-1]
     bad = np.zeros(n, dtype=bool)
-    Sff, Sbb = R[:2, :2] + Hf[:2, :2], R[2:, 2:] + Hb[:2, :2]
+    tmp = np.empty(n, dtype=complex)
+    cf = cb = None
     if Cj is not None:
-        Sff = Sff + Cj[:2, :2]
-        Sbb = Sbb + Cj[2:, 2:]
-    F, G = Hf[:2, 2:], Hb[:2, 2:]
+        cf, cb = (Cj[0, 0], Cj[1, 1]), (Cj[2, 2], Cj[3, 3])
+    Sff = _plus(_blk(R, 0, 0), _blk(Hf, 0, 0), cf)
+    Sbb = _plus(_blk(R, 2, 2), _blk(Hb, 0, 0), cb)
+    F, G = _blk(Hf, 0, 2), _blk(Hb, 0, 2)
+    Uf, Ub = _blk(Hf, 2, 0), _blk(Hb, 2, 0)
     out = np.empty((4, 4, n), dtype=complex)
     if isotropic:
-        out[:2, :2] = Hf[2:, 2:] - _mm2(Hf[2:, :2], _mm2(_inv2(Sff, bad), F))
-        out[2:, 2:] = Hb[2:, 2:] - _mm2(Hb[2:, :2], _mm2(_inv2(Sbb, bad), G))
+        _put(out, 0, 0, _mm2(Uf, _mm2(_inv2(Sff, bad), F, tmp), tmp), base=_blk(Hf, 2, 2))
+        _put(out, 2, 2, _mm2(Ub, _mm2(_inv2(Sbb, bad), G, tmp), tmp), base=_blk(Hb, 2, 2))
         out[:2, 2:] = 0.0
         out[2:, :2] = 0.0
     else:
-        Sfb, Sbf = R[:2, 2:], R[2:, :2]
+        Sfb, Sbf = _blk(R, 0, 2), _blk(R, 2, 0)
         a = _inv2(Sff, bad)
-        P1, P2 = _mm2(a, Sfb), _mm2(Sbf, a)
-        w = _inv2(Sbb - _mm2(Sbf, P1), bad)
-        wG = _mm2(w, G)
-        Y = _mm2(w, _mm2(P2, F))
+        P1, P2 = _mm2(a, Sfb, tmp), _mm2(Sbf, a, tmp)
+        SP = _mm2(Sbf, P1, tmp)
+        w = _inv2([[Sbb[i][j] - SP[i][j] for j in range(2)] for i in range(2)], bad)
+        wG = _mm2(w, G, tmp)
+        Y = _mm2(w, _mm2(P2, F, tmp), tmp)
         # X = S⁻¹ diag(F, G) = [[aF + P1 Y, −P1 wG], [−Y, wG]]
-        out[:2, :2] = Hf[2:, 2:] - _mm2(Hf[2:, :2], _mm2(a, F) + _mm2(P1, Y))
-        out[:2, 2:] = _mm2(Hf[2:, :2], _mm2(P1, wG))
-        out[2:, :2] = _mm2(Hb[2:, :2], Y)
-        out[2:, 2:] = Hb[2:, 2:] - _mm2(Hb[2:, :2], wG)
+        Xff = _plus(_mm2(a, F, tmp), _mm2(P1, Y, tmp))
+        _put(out, 0, 0, _mm2(Uf, Xff, tmp), base=_blk(Hf, 2, 2))
+        _put(out, 0, 2, _mm2(Uf, _mm2(P1, wG, tmp), tmp))
+        _put(out, 2, 0, _mm2(Ub, Y, tmp))
+        _put(out, 2, 2, _mm2(Ub, wG, tmp), base=_blk(Hb, 2, 2))
     if np.any(bad):  # near-singular block: the dense, pivoted solve at those frequencies
         B11, B12, B21, B22 = (np.zeros((4, 4, int(bad.sum())), dtype=complex) for _ in range(4))
         for blk, (r, c) in ((B11, (0, 0)), (B12, (0, 2)), (B21, (2, 0)), (B22, (2, 2))):
@@ -232,6 +274,38 @@ def tip_whirl_t(R: np.ndarray, Hf: np.ndarray, Hb: np.ndarray, Cj: np.ndarray | 
         S = R[:, :, bad] + B11 + (0.0 if Cj is None else Cj[:, :, bad])
         X = np.moveaxis(np.linalg.solve(np.moveaxis(S, -1, 0), np.moveaxis(B12, -1, 0)), 0, -1)
         out[:, :, bad] = B22 - bt.mm(B21, X)
+    return out
+
+
+def couple_family_t(A: np.ndarray, B: np.ndarray, Cd=None) -> np.ndarray:
+    """Two-end coupling (eqs. 67–70) of one whirl family: A's end 2 to B's end 1, both (4, 4, n)
+    on the planar [U1, Ψ1, U2, Ψ2]; Cd: None or the joint's (translational, rotational)
+    compliances, each (n,). Returns C (4, 4, n), ends [A end 1, B end 2]:
+    C11 = A11 − A12 X A21, C12 = A12 X B12, C21 = B21 X A21, C22 = B22 − B21 X B12,
+    X = (A22 + B11 + C_j)⁻¹ (2×2, closed form; near-singular frequencies re-solved densely)."""
+    n = A.shape[-1]
+    bad = np.zeros(n, dtype=bool)
+    tmp = np.empty(n, dtype=complex)
+    S = _plus(_blk(A, 2, 2), _blk(B, 0, 0), Cd)
+    X = _inv2(S, bad)
+    XA21, XB12 = _mm2(X, _blk(A, 2, 0), tmp), _mm2(X, _blk(B, 0, 2), tmp)
+    A12, B21 = _blk(A, 0, 2), _blk(B, 2, 0)
+    out = np.empty((4, 4, n), dtype=complex)
+    _put(out, 0, 0, _mm2(A12, XA21, tmp), base=_blk(A, 0, 0))
+    _put(out, 0, 2, _mm2(A12, XB12, tmp))
+    _put(out, 2, 0, _mm2(B21, XA21, tmp))
+    _put(out, 2, 2, _mm2(B21, XB12, tmp), base=_blk(B, 2, 2))
+    if np.any(bad):
+        Sb = A[2:, 2:][:, :, bad] + B[:2, :2][:, :, bad]
+        if Cd is not None:
+            Sb[0, 0] += Cd[0][bad]
+            Sb[1, 1] += Cd[1][bad]
+        rhs = np.concatenate([A[2:, :2][:, :, bad], B[:2, 2:][:, :, bad]], axis=1)
+        Y = np.moveaxis(np.linalg.solve(np.moveaxis(Sb, -1, 0), np.moveaxis(rhs, -1, 0)), 0, -1)
+        out[:2, :2, bad] = A[:2, :2][:, :, bad] - bt.mm(A[:2, 2:][:, :, bad], Y[:, :2])
+        out[:2, 2:, bad] = bt.mm(A[:2, 2:][:, :, bad], Y[:, 2:])
+        out[2:, :2, bad] = bt.mm(B[2:, :2][:, :, bad], Y[:, :2])
+        out[2:, 2:, bad] = B[2:, 2:][:, :, bad] - bt.mm(B[2:, :2][:, :, bad], Y[:, 2:])
     return out
 
 

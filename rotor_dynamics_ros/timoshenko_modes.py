@@ -100,7 +100,18 @@ def _char_matrix(sec: Section, w: np.ndarray, spin: float, damped: bool = False)
 
 
 def _det(sec, w, spin):
-    return np.linalg.det(_char_matrix(sec, w, spin))
+    """det of the undamped ``_char_matrix`` (eq. 12) in closed form (Laplace expansion by the 2×2
+    minors of its rows at z = 0): with P = v_α m_β, Q = v_β m_α, E = e^{−βL},
+        det = (1 − E²)(P² − Q²) sin αL + 2PQ[(1 + E²) cos αL − 2E]
+    (the Euler–Bernoulli limit is cos αL cosh βL = 1). No 4×4 matrices are formed."""
+    L = sec.length
+    al, be, lam, de = _alpha_beta(sec, w, spin)
+    E, sa, ca = np.exp(-be * L), np.sin(al * L), np.cos(al * L)
+    L3 = L ** 3
+    P = (al - lam) * (de * be) * L3
+    Q = (de - be) * (lam * al) * L3
+    E2 = E * E
+    return (1.0 - E2) * (P * P - Q * Q) * sa + 2.0 * P * Q * ((1.0 + E2) * ca - 2.0 * E)
 
 
 def _refine(sec, spin, lo, hi):
