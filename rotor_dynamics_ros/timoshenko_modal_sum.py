@@ -11,7 +11,7 @@ import numpy as np
 
 from .timoshenko import Section
 from .timoshenko_modes import (FamilyModes, _first_elastic_estimate, _rigid_rotation, cutoff,
-                               damped_modes, family_modes)
+                               damped_modes, family_modes, prefetch_families)
 
 __all__ = ["modal_whirl", "modal_blocks", "modal_station", "tail_coefficients"]
 
@@ -97,6 +97,7 @@ def _whirl_terms(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi, resid
         g = (2.0 * wr / d)[:, None] / (p2[:, None] - w2[None, :])  # forward and backward coincide
         terms.append(((phi[:, :, None] * phi[:, None, :]).reshape(-1, 16), g, g))
     else:
+        prefetch_families(sec, (Oa, -Oa), N)  # both families' roots in one vectorized pass
         fp = family_modes(sec, Oa, N, None)
         fm = family_modes(sec, -Oa, N, None)
         rigid_nut = bool(np.any(fp.nutation)) and np.array_equal(fp.phi[fp.nutation][0], rho)

@@ -29,7 +29,7 @@ import numpy as np
 
 from .timoshenko import Section, _planar_end_matrices
 
-__all__ = ["FamilyModes", "family_modes", "cutoff", "damped_poles", "damped_modes"]
+__all__ = ["FamilyModes", "family_modes", "cutoff", "damped_poles", "damped_modes", "prefetch_families"]
 
 _PTS_PER_MODE = 16  # scan points per expected root interval
 _RIGID_NUTATION = 1e-4  # below this ω_n/ω_1 the nutation root is taken as rigid (error (ω_n/ω_1)²)
@@ -212,107 +212,186 @@ def family_modes(sec: Section, spin: float, n_modes, w_hi) -> FamilyModes:
     return _family_modes(replace(sec, loss_factor=0.0), float(spin), n_modes, w_hi)
 
 
-@lru_cache(maxsize=1024)
+_FAMILIES: dict = {}  # (undamped section, spin, n_modes, w_hi) -> FamilyModes
+_DAMPED: dict = {}  # (section, spin, n_modes) -> (p, φ, d)
+_CACHE_MAX = 4096
+
+
+def _store(cache: dict, key, value):
+    if len(cache) >= _CACHE_MAX:  # bounded: drop the oldest half (dicts keep insertion order)
+        for k in list(cache)[:_CACHE_MAX // 2]:
+            del cache[k]
+    cache[key] = value
+
+
+def prefetch_families(sec: Section, spins, n_modes, w_hi=None) -> None:
+    """Find the roots of several whirl families of ``sec`` (e.g. +|Ω| and −|Ω|) in one vectorized
+    pass (scan, refinement and shapes over all families at once) and cache them for
+    ``family_modes``; with hysteretic damping also their damped poles and shapes for
+    ``damped_poles``/``damped_modes`` (when w_hi is None, as the modal sum asks for them)."""
+    und = replace(sec, loss_factor=0.0)
+    todo = [float(x) for x in dict.fromkeys(spins) if (und, float(x), n_modes, w_hi) not in _FAMILIES]
+    if todo:
+        for sp, fam in zip(todo, _families_batch(und, tuple(todo), n_modes, w_hi)):
+            _store(_FAMILIES, (und, sp, n_modes, w_hi), fam)
+    if w_hi is None and sec.loss_factor > 0:
+        todo = [float(x) for x in dict.fromkeys(spins) if (sec, float(x), n_modes) not in _DAMPED]
+        if todo:
+            for sp, v in zip(todo, _damped_batch(sec, tuple(todo), n_modes)):
+                _store(_DAMPED, (sec, sp, n_modes), v)
+
+
 def _family_modes(sec: Section, spin: float, n_modes, w_hi) -> FamilyModes:
-    top = 0.999 * cutoff(sec, spin)
-    if w_hi is not None:
-        top = min(top, float(w_hi))
+    key = (sec, spin, n_modes, w_hi)
+    hit = _FAMILIES.get(key)
+    if hit is None:
+        hit = _families_batch(sec, (spin,), n_modes, w_hi)[0]
+        _store(_FAMILIES, key, hit)
+    return hit
+
+
+def _families_batch(sec: Section, spins, n_modes, w_hi):
+    """FamilyModes of the undamped ``sec`` for each spin in ``spins``, all roots found together
+    (every determinant evaluation is one vectorized call with a spin per point)."""
     w_est = _first_elastic_estimate(sec)
-    lo = 0.02 * w_est
-    omegas, phis, mAs, mIs, nut, ks = [], [], [], [], [], []
-    if spin > 0:
-        rho, mA0, mI0 = _rigid_rotation(sec)
-        wn0 = 2.0 * spin * mI0 / (mA0 + mI0)
-        root = None
-        if wn0 > _RIGID_NUTATION * w_est:
-            a, b = np.array([0.5 * wn0]), np.array([min(1.5 * wn0, 0.9 * top)])
-            if b[0] > a[0] and np.sign(_det(sec, a, spin)) != np.sign(_det(sec, b, spin)):
-                root = _refine(sec, spin, a, b)
-            lo = max(lo, 1.5 * wn0)
-        if root is not None:
-            ph, mA, mI, kk = _shapes(sec, root, spin)
-            omegas.append(root), phis.append(ph), mAs.append(mA), mIs.append(mI), ks.append(kk)
-        else:  # elastic correction O((ω_n/ω_1)²) is below rounding: the rigid nutation mode
-            omegas.append(np.array([wn0])), phis.append(rho[None]), mAs.append([mA0]), mIs.append([mI0])
-            ks.append([0.0])
-        nut.append([True])
-    if top > lo:
-        # geometric + uniform grid: fine near the first mode, even spacing for the shear branch
-        grid = _scan_grid(sec, lo, top)
-        f = _det(sec, grid, spin)
-        idx = np.nonzero(np.sign(f[:-1]) * np.sign(f[1:]) < 0)[0]
-        if n_modes is not None:
-            idx = idx[:int(n_modes)]
-        if idx.size:
-            roots = _refine(sec, spin, grid[idx], grid[idx + 1])
-            ph, mA, mI, kk = _shapes(sec, roots, spin)
-            omegas.append(roots), phis.append(ph), mAs.append(mA), mIs.append(mI), ks.append(kk)
-            nut.append(np.zeros(roots.size, bool))
-    if not omegas:
-        e = np.zeros(0)
-        return FamilyModes(e, np.zeros((0, 4)), e, e, np.zeros(0, bool))
-    w = np.concatenate(omegas)
-    phi = np.concatenate(phis)
-    mA, mI = np.concatenate([np.asarray(x, float) for x in mAs]), np.concatenate([np.asarray(x, float) for x in mIs])
-    d = 2.0 * (w * (mA + mI) - spin * mI)
-    k = np.concatenate([np.asarray(x, float) for x in ks])
-    out = FamilyModes(w, phi, d, k, np.concatenate([np.asarray(x, bool) for x in nut]))
-    for a in (out.omega, out.phi, out.d, out.k, out.nutation):
-        a.setflags(write=False)
+    rho, mA0, mI0 = _rigid_rotation(sec)
+    grids, gspin, gfam = [], [], []
+    nut_lo, nut_hi, nut_fam, rigid_nut = [], [], [], {}
+    for i, spin in enumerate(spins):
+        top = 0.999 * cutoff(sec, spin)
+        if w_hi is not None:
+            top = min(top, float(w_hi))
+        lo = 0.02 * w_est
+        if spin > 0:
+            wn0 = 2.0 * spin * mI0 / (mA0 + mI0)
+            rigid_nut[i] = wn0
+            if wn0 > _RIGID_NUTATION * w_est:
+                a, b = 0.5 * wn0, min(1.5 * wn0, 0.9 * top)
+                if b > a:
+                    nut_lo.append(a), nut_hi.append(b), nut_fam.append(i)
+                lo = max(lo, 1.5 * wn0)
+        if top > lo:
+            # geometric + uniform grid: fine near the first mode, even spacing for the shear branch
+            g = _scan_grid(sec, lo, top)
+            grids.append(g), gspin.append(np.full(g.size, spin)), gfam.append(np.full(g.size, i))
+    lo_b, hi_b, sp_b, fam_b, is_nut = [], [], [], [], []
+    if nut_lo:
+        a, b = np.array(nut_lo), np.array(nut_hi)
+        ns = np.array([spins[i] for i in nut_fam])
+        fa, fb = _det(sec, a, ns), _det(sec, b, ns)
+        ok = np.sign(fa) != np.sign(fb)
+        for j in np.nonzero(ok)[0]:
+            lo_b.append(a[j]), hi_b.append(b[j]), sp_b.append(ns[j]), fam_b.append(nut_fam[j])
+            is_nut.append(True)
+    if grids:
+        grid, gs, gf = np.concatenate(grids), np.concatenate(gspin), np.concatenate(gfam)
+        f = _det(sec, grid, gs)
+        idx = np.nonzero((np.sign(f[:-1]) * np.sign(f[1:]) < 0) & (gf[:-1] == gf[1:]))[0]
+        for i in range(len(spins)):
+            sel = idx[gf[idx] == i]
+            if n_modes is not None:
+                sel = sel[:int(n_modes)]
+            lo_b.extend(grid[sel]), hi_b.extend(grid[sel + 1])
+            sp_b.extend([spins[i]] * sel.size), fam_b.extend([i] * sel.size)
+            is_nut.extend([False] * sel.size)
+    fam_b, is_nut = np.array(fam_b, int), np.array(is_nut, bool)
+    if fam_b.size:
+        sp_b = np.array(sp_b, float)
+        roots = _refine(sec, sp_b, np.array(lo_b, float), np.array(hi_b, float))
+        ph, mA, mI, kk = _shapes(sec, roots, sp_b)
+    out = []
+    for i, spin in enumerate(spins):
+        sel = fam_b == i
+        w, phi = roots[sel] if fam_b.size else np.zeros(0), ph[sel] if fam_b.size else np.zeros((0, 4))
+        a_m = mA[sel] if fam_b.size else np.zeros(0)
+        i_m = mI[sel] if fam_b.size else np.zeros(0)
+        k = kk[sel] if fam_b.size else np.zeros(0)
+        nut = is_nut[sel]
+        if i in rigid_nut and not np.any(nut):
+            # elastic correction O((ω_n/ω_1)²) is below rounding: the rigid nutation mode
+            w, phi = np.r_[rigid_nut[i], w], np.vstack([rho[None], phi])
+            a_m, i_m, k, nut = np.r_[mA0, a_m], np.r_[mI0, i_m], np.r_[0.0, k], np.r_[True, nut]
+        d = 2.0 * (w * (a_m + i_m) - spin * i_m)
+        fam = FamilyModes(np.asarray(w, float), np.asarray(phi, float), np.asarray(d, float),
+                          np.asarray(k, float), np.asarray(nut, bool))
+        for arr in (fam.omega, fam.phi, fam.d, fam.k, fam.nutation):
+            arr.setflags(write=False)
+        out.append(fam)
     return out
 
 
-@lru_cache(maxsize=1024)
 def damped_poles(sec: Section, spin: float, n_modes) -> np.ndarray:
     """Complex poles p_r (rad/s) of one family with hysteretic damping: roots of det F(p) = 0 of
     the damped closed-form end matrices, by secant from the first-order estimate
     ω_r(1 + iγ_r)^{1/2}, γ_r = 2γ k_r/(ω_r d_r). p_r² takes the place of ω_r²(1 + iγ) (eqs. 51–54);
     at Ω = 0 the two coincide exactly, at speed the gyroscopic coupling moves the pole slightly
     (~1e-6 relative), which matters at the lightly damped nutation peak."""
-    fam = family_modes(sec, spin, n_modes, None)
-    g = 2.0 * sec.loss_factor * fam.k / np.where(fam.d > 0, fam.omega * fam.d, 1.0)
-    p = fam.omega * np.sqrt(1.0 + 1j * g)
-    if sec.loss_factor == 0.0 or p.size == 0:
-        return p
-
-    def f(x):
-        return np.linalg.det(_planar_end_matrices(sec, x, spin, sec.loss_factor, normalize=False)[1])
-
-    x0, x1 = p * (1.0 + 1e-7), p
-    f0, f1 = f(x0), f(x1)
-    for _ in range(12):
-        dx = f1 - f0
-        ok = (dx != 0) & np.isfinite(dx) & (np.abs(x1 - x0) > 1e-15 * np.abs(x1))
-        if not np.any(ok):
-            break
-        x2 = np.where(ok, x1 - f1 * (x1 - x0) / np.where(ok, dx, 1.0), x1)
-        x0, f0, x1 = x1, f1, x2
-        f1 = f(x1)
-    # keep the estimate if the secant wandered off (another root, or no convergence)
-    good = np.isfinite(x1) & (np.abs(x1 - p) < 0.1 * np.abs(p) * max(sec.loss_factor, 1e-3))
-    out = np.where(good, x1, p)
-    out.setflags(write=False)
-    return out
+    return damped_modes(sec, spin, n_modes)[0]
 
 
-@lru_cache(maxsize=1024)
 def damped_modes(sec: Section, spin: float, n_modes):
     """(p, φ, d) of one family with hysteretic damping: complex poles (``damped_poles``), complex
     end values φ (m, 4) of the damped eigenfunctions and d = 2[p(m_A + m_I) − s m_I] (unconjugated
     integrals). The residue of the family's planar receptance at p is φφᵀ/(d(p − ω)). At speed the
     damped shapes differ from the undamped ones by O(γ × gyroscopic coupling), ~1e-5 relative,
     which is what the near-rigid nutation term needs, since it cancels against the rigid pole."""
-    p = np.asarray(damped_poles(sec, spin, n_modes))
-    fam = family_modes(sec, spin, n_modes, None)
-    phi, d = fam.phi.astype(complex), fam.d.astype(complex)
+    key = (sec, float(spin), n_modes)
+    hit = _DAMPED.get(key)
+    if hit is None:
+        hit = _damped_batch(sec, (float(spin),), n_modes)[0]
+        _store(_DAMPED, key, hit)
+    return hit
+
+
+def _damped_batch(sec: Section, spins, n_modes):
+    """(p, φ, d) of ``damped_modes`` for each spin, the secant iterations and damped shapes of
+    all families in one vectorized pass."""
+    fams = [family_modes(sec, sp, n_modes, None) for sp in spins]
+    om = np.concatenate([f.omega for f in fams])
+    kk, dd = np.concatenate([f.k for f in fams]), np.concatenate([f.d for f in fams])
+    sp = np.concatenate([np.full(f.omega.size, s) for f, s in zip(fams, spins)])
+    g = 2.0 * sec.loss_factor * kk / np.where(dd > 0, om * dd, 1.0)
+    p = om * np.sqrt(1.0 + 1j * g)
+    if sec.loss_factor > 0.0 and p.size:
+        def f(x):
+            return _det4(_planar_end_matrices(sec, x, sp, sec.loss_factor, normalize=False)[1])
+
+        x0, x1 = p * (1.0 + 1e-7), p
+        f0, f1 = f(x0), f(x1)
+        for _ in range(12):
+            dx = f1 - f0
+            ok = (dx != 0) & np.isfinite(dx) & (np.abs(x1 - x0) > 1e-15 * np.abs(x1))
+            if not np.any(ok):
+                break
+            x2 = np.where(ok, x1 - f1 * (x1 - x0) / np.where(ok, dx, 1.0), x1)
+            x0, f0, x1 = x1, f1, x2
+            f1 = f(x1)
+        # keep the estimate if the secant wandered off (another root, or no convergence)
+        good = np.isfinite(x1) & (np.abs(x1 - p) < 0.1 * np.abs(p) * max(sec.loss_factor, 1e-3))
+        p = np.where(good, x1, p)
+    phi = np.concatenate([f.phi for f in fams]).astype(complex)
+    d = dd.astype(complex)
     if sec.loss_factor > 0 and p.size:
-        el = ~(fam.nutation & np.all(fam.phi == _rigid_rotation(sec)[0], axis=1))
+        nut = np.concatenate([f.nutation for f in fams])
+        phi0 = np.concatenate([f.phi for f in fams])
+        el = ~(nut & np.all(phi0 == _rigid_rotation(sec)[0], axis=1))
         if np.any(el):
-            ph, mA, mI, _ = _shapes(sec, p[el], spin, damped=True)
+            ph, mA, mI, _ = _shapes(sec, p[el], sp[el], damped=True)
             # same scaling as the undamped shape (for continuity); the residue is scale-free
-            scale = np.sum(fam.phi[el] * ph, axis=1) / np.sum(ph * ph, axis=1)
+            scale = np.sum(phi0[el] * ph, axis=1) / np.sum(ph * ph, axis=1)
             ph, mA, mI = ph * scale[:, None], mA * scale ** 2, mI * scale ** 2
-            phi[el], d[el] = ph, 2.0 * (p[el] * (mA + mI) - spin * mI)
-    for a in (p, phi, d):
-        a.setflags(write=False)
-    return p, phi, d
+            phi[el], d[el] = ph, 2.0 * (p[el] * (mA + mI) - sp[el] * mI)
+    out, start = [], 0
+    for fam in fams:
+        sl = slice(start, start + fam.omega.size)
+        start += fam.omega.size
+        v = (np.array(p[sl]), np.array(phi[sl]), np.array(d[sl]))
+        for arr in v:
+            arr.setflags(write=False)
+        out.append(v)
+    return out
+
+
+def _det4(F):
+    """det of (m, 4, 4) complex matrices (LAPACK, batched)."""
+    return np.linalg.det(F)
