@@ -37,7 +37,10 @@ _Y = np.array([2, 3, 6, 7])  # y–z plane (end1 uy, θx, end2 uy, θx)
 # Planar y–z variables are (uy, −θx): flip the sign of θx rows and columns.
 _SIGN = np.array([1.0, 1.0, 1.0, -1.0, 1.0, 1.0, 1.0, -1.0])
 _SIGN2 = np.outer(_SIGN, _SIGN)
-_W_HI_FACTOR = 20.0  # analytical: keep the modes below this multiple of the highest frequency
+# analytical: keep the modes below this multiple of the highest frequency; the residual covers the
+# rest (fit error O((ω/ω_N)⁶)): on the default model's 16 segments 5× is as accurate as 20× (in-plane
+# 7e-7 vs "exact" either way) and finds fewer roots
+_W_HI_FACTOR = 5.0
 
 
 @dataclass(frozen=True)
@@ -209,7 +212,7 @@ def segment_receptance(segment, material, frequency_hz, speed_rpm, method: str =
     speed_rpm: spin in rev/min (sign = direction about +z).
     method: "exact" (closed-form dynamic stiffness) or "analytical" (modal sum, paper eqs. 51–63);
     n_modes: elastic modes per whirl family for "analytical" (default: all below
-    max(4 × the highest requested frequency, 2 kHz) and below the second-spectrum cut-off);
+    max(5 × the highest requested frequency, 2 kHz) and below the second-spectrum cut-off);
     residual: add the static flexibility of the omitted modes ("analytical" only).
 
     Returns (n, 8, 8) complex128 in m/N, m/(N m), rad/N, rad/(N m); rows/cols
