@@ -27,7 +27,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from .timoshenko import Section, _planar_end_matrices
+from .timoshenko import Section
 
 __all__ = ["FamilyModes", "family_modes", "cutoff", "damped_poles", "damped_modes", "prefetch_families"]
 
@@ -99,13 +99,14 @@ def _char_matrix(sec: Section, w: np.ndarray, spin: float, damped: bool = False)
     return B
 
 
-def _det(sec, w, spin):
+def _det(sec, w, spin, damped: bool = False):
     """det of the undamped ``_char_matrix`` (eq. 12) in closed form (Laplace expansion by the 2×2
     minors of its rows at z = 0): with P = v_α m_β, Q = v_β m_α, E = e^{−βL},
         det = (1 − E²)(P² − Q²) sin αL + 2PQ[(1 + E²) cos αL − 2E]
-    (the Euler–Bernoulli limit is cos αL cosh βL = 1). No 4×4 matrices are formed."""
+    (the Euler–Bernoulli limit is cos αL cosh βL = 1). No 4×4 matrices are formed. damped: at
+    complex w with the hysteretic stiffnesses (the damped matrix, same layout)."""
     L = sec.length
-    al, be, lam, de = _alpha_beta(sec, w, spin)
+    al, be, lam, de = (_alpha_beta_damped if damped else _alpha_beta)(sec, w, spin)
     E, sa, ca = np.exp(-be * L), np.sin(al * L), np.cos(al * L)
     L3 = L ** 3
     P = (al - lam) * (de * be) * L3
@@ -353,8 +354,8 @@ def _damped_batch(sec: Section, spins, n_modes):
     g = 2.0 * sec.loss_factor * kk / np.where(dd > 0, om * dd, 1.0)
     p = om * np.sqrt(1.0 + 1j * g)
     if sec.loss_factor > 0.0 and p.size:
-        def f(x):
-            return _det4(_planar_end_matrices(sec, x, sp, sec.loss_factor, normalize=False)[1])
+        def f(x):  # the damped characteristic determinant (eq. 12), holomorphic near the roots
+            return _det(sec, x, sp, damped=True)
 
         x0, x1 = p * (1.0 + 1e-7), p
         f0, f1 = f(x0), f(x1)
@@ -391,7 +392,3 @@ def _damped_batch(sec: Section, spins, n_modes):
         out.append(v)
     return out
 
-
-def _det4(F):
-    """det of (m, 4, 4) complex matrices (LAPACK, batched)."""
-    return np.linalg.det(F)
