@@ -361,7 +361,9 @@ def _damped_batch(sec: Section, spins, n_modes):
         f0, f1 = f(x0), f(x1)
         for _ in range(12):
             dx = f1 - f0
-            ok = (dx != 0) & np.isfinite(dx) & (np.abs(x1 - x0) > 1e-15 * np.abs(x1))
+            # a step below 1e-12 of the root is converged: the secant is superlinear, so the root
+            # is then good to rounding (~1e-13, where the nutation root's steps only jitter)
+            ok = (dx != 0) & np.isfinite(dx) & (np.abs(x1 - x0) > 1e-12 * np.abs(x1))
             if not np.any(ok):
                 break
             x2 = np.where(ok, x1 - f1 * (x1 - x0) / np.where(ok, dx, 1.0), x1)
