@@ -23,7 +23,7 @@ from rotor_dynamics_ros.model import DEFAULT_MODEL_PATH, load_model
 from rotor_dynamics_ros.pipeline import Pipeline, Settings
 from rotor_dynamics_ros.stability import boundary_from_frf
 
-CURRENT_SPEEDS = (7250.0, 11234.0, 16250.0, 20000.0, 23456.0, 28750.0, 33750.0, 38750.0)
+CURRENT_SPEEDS = (7250.0, 9100.0, 11234.0, 16250.0, 20000.0, 23456.0, 28750.0, 33750.0, 38750.0)
 
 
 def reference_grid() -> np.ndarray:
@@ -92,7 +92,7 @@ def print_table(out):
             print(f"{tool:<5} {r['kind']:<22} {r['speed_rpm']:>9.0f} {1e3 * r['reference_m']:>8.4f} {a} {b}")
         for tol in (0.0, 0.05):
             errs = [abs(r[f"tol{tol:g}_error"]) for r in t["rows"] if f"tol{tol:g}_error" in r]
-            print(f"{tool:<5} lobe_tol {tol:g}: max |error| {100 * max(errs):.2f} %, boundary (15 node FRFs) "
+            print(f"{tool:<5} lobe_tol {tol:g}: max |error| {100 * max(errs):.2f} %, boundary from cold "
                   f"{t['boundary_s'][f'{tol:g}']:.2f} s")
 
 
