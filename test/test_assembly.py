@@ -196,3 +196,30 @@ def test_analytical_matches_exact_on_the_assembly(speed_rpm):
         rel = np.abs(np.abs(A[big, i, j]) - np.abs(E[big, i, j])) / np.abs(E[big, i, j])
         assert rel.max() < (1e-3 if i == j else 1e-2), (i, j)
     assert np.max(np.abs(A[:, 0, 1] - E[:, 0, 1])) < 1e-3 * np.max(np.abs(E[:, 0, 0]))
+
+
+@pytest.mark.parametrize("speed_rpm", [-40000.0, 0.0, 40000.0])
+def test_family_coordinate_walk_equals_station_order_coupling(speed_rpm):
+    """The assembly (family coordinates, 2×2 block algebra, dense fallback where a family block is
+    near singular) against the same chain built from the public station-order functions
+    (segment_receptance, structural_modification, tip_receptance), default model, closed-form
+    segments; includes 900–1000 Hz, where a family block of the 40 000 rpm chain is near singular."""
+    from rotor_dynamics_ros.bearings import bearing_dynamic_stiffness, structural_modification
+    from rotor_dynamics_ros.coupling import tip_receptance
+    from rotor_dynamics_ros.timoshenko import segment_receptance
+
+    model = load_model(DEFAULT_MODEL_PATH)
+    f = np.r_[np.linspace(900.0, 1000.0, 101), GRID[1::9]]
+    z = np.cumsum([0.0] + [s.length for s in model.spindle_segments])
+    R = None
+    for i, seg in enumerate(model.spindle_segments):  # the paper's bearings sit on segment ends
+        B = segment_receptance(seg, model.material, f, speed_rpm, method="exact")
+        R = B[:, 4:, 4:] if R is None else tip_receptance(R, B)
+        for b in model.bearings:
+            if abs(b.position - z[i + 1]) < 1e-9:
+                R = structural_modification(R, range(4), bearing_dynamic_stiffness(b, f, speed_rpm))
+    for seg in model.holder_segments + model.tool("T1").segments:
+        R = tip_receptance(R, segment_receptance(seg, model.material, f, speed_rpm, method="exact"))
+    got = Assembly(model).tool_tip_frf("T1", speed_rpm, f, method="exact").R
+    scale = np.abs(R).max(axis=(1, 2), keepdims=True)
+    assert np.max(np.abs(got - R) / scale) < 1e-7
