@@ -11,6 +11,8 @@ X = (A22 + B11 + K_j⁻¹)⁻¹,
 """
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 
 from . import batched as bt
@@ -177,41 +179,84 @@ def from_family_t(Rw: np.ndarray, spin_sign: float = 1.0) -> np.ndarray:
     return (_KRON[float(np.sign(spin_sign))][1] @ Rw.reshape(16, n)).reshape(4, 4, n)
 
 
+_LOCAL = threading.local()
+_ARENA_ROWS = 100  # tip_whirl_t takes 95 rows
+
+
+class _Arena:
+    """Scratch (n,) complex rows for one coupling, reused across calls in the same thread, so the
+    ~100 intermediate vectors of a coupling do not each cost a fresh allocation (for n in the
+    thousands those are page-faulting mmaps, which took as long as the arithmetic)."""
+
+    def __init__(self, n):
+        self.buf = np.empty((_ARENA_ROWS, n), dtype=complex)
+        self.i = 0
+
+    def take(self):
+        if self.i >= _ARENA_ROWS:  # never for the couplings here; stay correct if it happens
+            return np.empty(self.buf.shape[1], dtype=complex)
+        self.i += 1
+        return self.buf[self.i - 1]
+
+
+def _arena(n) -> _Arena:
+    arenas = getattr(_LOCAL, "arenas", None)
+    if arenas is None:
+        arenas = _LOCAL.arenas = {}
+    ar = arenas.get(n)
+    if ar is None:
+        if len(arenas) >= 2:  # a couple of grid sizes per thread at most
+            arenas.clear()
+        ar = arenas[n] = _Arena(n)
+    ar.i = 0
+    return ar
+
+
 def _blk(A, r, c):
     """2×2 block of a (4, 4, n) array as nested lists of its (n,) entry rows (views)."""
     return [[A[r, c], A[r, c + 1]], [A[r + 1, c], A[r + 1, c + 1]]]
 
 
-def _mm2(A, B, tmp):
-    """2×2 block product per frequency on nested-list blocks; tmp: an (n,) scratch buffer."""
+def _mm2(A, B, ws):
+    """2×2 block product per frequency on nested-list blocks, into arena rows."""
     out = [[None, None], [None, None]]
+    tmp = ws.take()
     for i in range(2):
         for j in range(2):
-            c = np.multiply(A[i][0], B[0][j])
+            c = np.multiply(A[i][0], B[0][j], out=ws.take())
             np.multiply(A[i][1], B[1][j], out=tmp)
             c += tmp
             out[i][j] = c
     return out
 
 
-def _inv2(A, bad):
+def _inv2(A, bad, ws):
     """Inverse of a 2×2 block per frequency in closed form; ``bad`` (n,) is or-ed with the
     frequencies whose determinant is tiny (the caller re-solves them densely)."""
-    p, q = A[0][0] * A[1][1], A[0][1] * A[1][0]
-    det = p - q
+    p = np.multiply(A[0][0], A[1][1], out=ws.take())
+    q = np.multiply(A[0][1], A[1][0], out=ws.take())
+    det = np.subtract(p, q, out=ws.take())
     bad |= np.abs(det) <= _INV2_TOL * (np.abs(p) + np.abs(q))
     r = np.divide(1.0, det, out=det, where=~bad)
     r[bad] = 1.0
-    return [[A[1][1] * r, -A[0][1] * r], [-A[1][0] * r, A[0][0] * r]]
+    out = [[np.multiply(A[1][1], r, out=ws.take()), np.multiply(A[0][1], r, out=ws.take())],
+           [np.multiply(A[1][0], r, out=ws.take()), np.multiply(A[0][0], r, out=ws.take())]]
+    np.negative(out[0][1], out=out[0][1])
+    np.negative(out[1][0], out=out[1][0])
+    return out
 
 
-def _plus(A, B, Cd=None):
+def _plus(A, B, ws, Cd=None):
     """A + B (+ diagonal entries Cd) on nested-list blocks."""
-    out = [[A[i][j] + B[i][j] for j in range(2)] for i in range(2)]
+    out = [[np.add(A[i][j], B[i][j], out=ws.take()) for j in range(2)] for i in range(2)]
     if Cd is not None:
         out[0][0] += Cd[0]
         out[1][1] += Cd[1]
     return out
+
+
+def _minus(A, B, ws):
+    return [[np.subtract(A[i][j], B[i][j], out=ws.take()) for j in range(2)] for i in range(2)]
 
 
 def _put(out, r, c, A, minus=False, base=None):
@@ -238,34 +283,33 @@ def tip_whirl_t(R: np.ndarray, Hf: np.ndarray, Hb: np.ndarray, Cj: np.ndarray | 
     family. Frequencies where a 2×2 pivot block is near singular are re-solved densely."""
     n = R.shape[-1]
     bad = np.zeros(n, dtype=bool)
-    tmp = np.empty(n, dtype=complex)
+    ws = _arena(n)
     cf = cb = None
     if Cj is not None:
         cf, cb = (Cj[0, 0], Cj[1, 1]), (Cj[2, 2], Cj[3, 3])
-    Sff = _plus(_blk(R, 0, 0), _blk(Hf, 0, 0), cf)
-    Sbb = _plus(_blk(R, 2, 2), _blk(Hb, 0, 0), cb)
+    Sff = _plus(_blk(R, 0, 0), _blk(Hf, 0, 0), ws, cf)
+    Sbb = _plus(_blk(R, 2, 2), _blk(Hb, 0, 0), ws, cb)
     F, G = _blk(Hf, 0, 2), _blk(Hb, 0, 2)
     Uf, Ub = _blk(Hf, 2, 0), _blk(Hb, 2, 0)
     out = np.empty((4, 4, n), dtype=complex)
     if isotropic:
-        _put(out, 0, 0, _mm2(Uf, _mm2(_inv2(Sff, bad), F, tmp), tmp), base=_blk(Hf, 2, 2))
-        _put(out, 2, 2, _mm2(Ub, _mm2(_inv2(Sbb, bad), G, tmp), tmp), base=_blk(Hb, 2, 2))
+        _put(out, 0, 0, _mm2(Uf, _mm2(_inv2(Sff, bad, ws), F, ws), ws), base=_blk(Hf, 2, 2))
+        _put(out, 2, 2, _mm2(Ub, _mm2(_inv2(Sbb, bad, ws), G, ws), ws), base=_blk(Hb, 2, 2))
         out[:2, 2:] = 0.0
         out[2:, :2] = 0.0
     else:
         Sfb, Sbf = _blk(R, 0, 2), _blk(R, 2, 0)
-        a = _inv2(Sff, bad)
-        P1, P2 = _mm2(a, Sfb, tmp), _mm2(Sbf, a, tmp)
-        SP = _mm2(Sbf, P1, tmp)
-        w = _inv2([[Sbb[i][j] - SP[i][j] for j in range(2)] for i in range(2)], bad)
-        wG = _mm2(w, G, tmp)
-        Y = _mm2(w, _mm2(P2, F, tmp), tmp)
+        a = _inv2(Sff, bad, ws)
+        P1, P2 = _mm2(a, Sfb, ws), _mm2(Sbf, a, ws)
+        w = _inv2(_minus(Sbb, _mm2(Sbf, P1, ws), ws), bad, ws)
+        wG = _mm2(w, G, ws)
+        Y = _mm2(w, _mm2(P2, F, ws), ws)
         # X = S⁻¹ diag(F, G) = [[aF + P1 Y, −P1 wG], [−Y, wG]]
-        Xff = _plus(_mm2(a, F, tmp), _mm2(P1, Y, tmp))
-        _put(out, 0, 0, _mm2(Uf, Xff, tmp), base=_blk(Hf, 2, 2))
-        _put(out, 0, 2, _mm2(Uf, _mm2(P1, wG, tmp), tmp))
-        _put(out, 2, 0, _mm2(Ub, Y, tmp))
-        _put(out, 2, 2, _mm2(Ub, wG, tmp), base=_blk(Hb, 2, 2))
+        Xff = _plus(_mm2(a, F, ws), _mm2(P1, Y, ws), ws)
+        _put(out, 0, 0, _mm2(Uf, Xff, ws), base=_blk(Hf, 2, 2))
+        _put(out, 0, 2, _mm2(Uf, _mm2(P1, wG, ws), ws))
+        _put(out, 2, 0, _mm2(Ub, Y, ws))
+        _put(out, 2, 2, _mm2(Ub, wG, ws), base=_blk(Hb, 2, 2))
     if np.any(bad):  # near-singular block: the dense, pivoted solve at those frequencies
         B11, B12, B21, B22 = (np.zeros((4, 4, int(bad.sum())), dtype=complex) for _ in range(4))
         for blk, (r, c) in ((B11, (0, 0)), (B12, (0, 2)), (B21, (2, 0)), (B22, (2, 2))):
@@ -285,16 +329,16 @@ def couple_family_t(A: np.ndarray, B: np.ndarray, Cd=None) -> np.ndarray:
     X = (A22 + B11 + C_j)⁻¹ (2×2, closed form; near-singular frequencies re-solved densely)."""
     n = A.shape[-1]
     bad = np.zeros(n, dtype=bool)
-    tmp = np.empty(n, dtype=complex)
-    S = _plus(_blk(A, 2, 2), _blk(B, 0, 0), Cd)
-    X = _inv2(S, bad)
-    XA21, XB12 = _mm2(X, _blk(A, 2, 0), tmp), _mm2(X, _blk(B, 0, 2), tmp)
+    ws = _arena(n)
+    S = _plus(_blk(A, 2, 2), _blk(B, 0, 0), ws, Cd)
+    X = _inv2(S, bad, ws)
+    XA21, XB12 = _mm2(X, _blk(A, 2, 0), ws), _mm2(X, _blk(B, 0, 2), ws)
     A12, B21 = _blk(A, 0, 2), _blk(B, 2, 0)
     out = np.empty((4, 4, n), dtype=complex)
-    _put(out, 0, 0, _mm2(A12, XA21, tmp), base=_blk(A, 0, 0))
-    _put(out, 0, 2, _mm2(A12, XB12, tmp))
-    _put(out, 2, 0, _mm2(B21, XA21, tmp))
-    _put(out, 2, 2, _mm2(B21, XB12, tmp), base=_blk(B, 2, 2))
+    _put(out, 0, 0, _mm2(A12, XA21, ws), base=_blk(A, 0, 0))
+    _put(out, 0, 2, _mm2(A12, XB12, ws))
+    _put(out, 2, 0, _mm2(B21, XA21, ws))
+    _put(out, 2, 2, _mm2(B21, XB12, ws), base=_blk(B, 2, 2))
     if np.any(bad):
         Sb = A[2:, 2:][:, :, bad] + B[:2, :2][:, :, bad]
         if Cd is not None:

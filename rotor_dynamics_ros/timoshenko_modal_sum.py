@@ -4,6 +4,7 @@ modes from the closed form, all summed in one real matrix product over frequency
 docs/physics.md for the derivation and the measured convergence."""
 from __future__ import annotations
 
+import threading
 from dataclasses import replace
 from functools import lru_cache
 
@@ -138,14 +139,27 @@ def _residual_terms(sec: Section, Omega: float, n_modes, w_hi, w: np.ndarray):
             (np.stack([X1.ravel(), X3.ravel()]), gxy, -gxy)]
 
 
+_LOCAL = threading.local()
+
+
+def _scratch(m, n):
+    """A reused (m, n) complex buffer of this thread for the frequency functions (a fresh one each
+    call would page-fault through megabytes)."""
+    buf = getattr(_LOCAL, "g", None)
+    if buf is None or buf.shape[1] != n or buf.shape[0] < m:
+        buf = _LOCAL.g = np.empty((max(m, 32), n), dtype=complex)
+    return buf[:m]
+
+
 def _combine(terms, n, same):
     """Σ shapes.T g as one matrix product over (terms × frequency) per whirl family:
     (H_f, H_b), each (4, 4, n), frequency last."""
     P = np.ascontiguousarray(np.concatenate([s for s, _, _ in terms]).T.astype(complex))  # (16, M)
-    Hf = (P @ np.concatenate([gf for _, gf, _ in terms])).reshape(4, 4, n)
+    G = _scratch(P.shape[1], n)
+    Hf = (P @ np.concatenate([gf for _, gf, _ in terms], out=G)).reshape(4, 4, n)
     if same:
         return Hf, Hf
-    return Hf, (P @ np.concatenate([gb for _, _, gb in terms])).reshape(4, 4, n)
+    return Hf, (P @ np.concatenate([gb for _, _, gb in terms], out=G)).reshape(4, 4, n)
 
 
 def modal_whirl(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi: float, residual: bool):
