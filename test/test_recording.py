@@ -368,3 +368,25 @@ def test_stop_and_start_make_a_new_file(tmp_path):
     rec.close()
     assert [m.data for _, _, m in read_rosbags(first)[0]["/spindle_speed"]] == speeds(5)
     assert [m.data for _, _, m in read_rosbags(second)[0]["/spindle_speed"]] == [9.0]
+
+
+def _session_records(path):
+    with open(path, "rb") as f:
+        return [dict(r.metadata) for r in make_reader(f).iter_metadata() if r.name == "rotor_dynamics_session"]
+
+
+def test_changed_configuration_is_recorded_in_order_and_carried_into_the_next_file(tmp_path):
+    rec = record_speeds(tmp_path, n=5)
+    changed = {**CONFIG, "parameters": {"kt": 800e6, "milling": "up"}}
+    rec.record_config(changed, T0 + 55_000_000)
+    rec.write("/spindle_speed", serialize_message(Float64(data=1.0)), T0 + 60_000_000)
+    first = rec.stop()
+    rec.start()  # a new file starts with the configuration then in force
+    second = rec.path
+    rec.close()
+    records = _session_records(first)
+    assert [json.loads(r["parameters"])["kt"] for r in records] == [625e6, 800e6]
+    assert "log_time_ns" not in records[0] and records[1]["log_time_ns"] == str(T0 + 55_000_000)
+    assert _session_records(second) == [records[1]]
+    with pytest.raises(ValueError, match="config"):
+        rec.record_config({"model_yaml": ""}, T0)  # missing keys are named
