@@ -9,7 +9,8 @@ new speed -> recommendation <= 0.5 s; measured in bench/bench_node.py):
   (its LRU). A tool change at a seen speed then recouples only the tool.
 - per (tool, cutting conditions): the speed-dependent stability boundary over
   [speed_min_rpm, speed_max_rpm] (FRFs at the `frf_speeds_rpm` nodes, interpolated in speed between
-  them; recommend.speed_dependent_boundary). It does not depend on the current speed. Inside the range
+  them as recommend.speed_dependent_boundary does, with intervals bisected where a lobe edge moves
+  between two nodes; `Pipeline.boundary`). It does not depend on the current speed. Inside the range
   the recommendation is read from it, so it is ready before the FRF at the new speed (which the node
   publishes next); outside the range it comes from the ZOA lobes of the FRF at that speed. The node
   fills this cache for every library tool at start-up.
