@@ -236,6 +236,11 @@ class Assembly:
         algebra; R stays family-diagonal (``iso``) until the first bearing, whose kx ≠ ky and cross
         terms couple the families."""
         R, iso = None, True
+        bufs = [np.empty((4, 4, f.size), dtype=complex) for _ in range(2)]  # ping-pong results
+
+        def nxt(R):
+            return bufs[1] if R is bufs[0] else bufs[0]
+
         for i, seg in enumerate(self._pieces):
             Hf, Hb = self._segment(seg, f, speed, method)
             if i == 0:
@@ -250,7 +255,7 @@ class Assembly:
                 else:
                     R = whirl_blocks_full(Hf, Hb, 1, 1)
             else:
-                R = tip_whirl_t(R, Hf, Hb, isotropic=iso)
+                R = tip_whirl_t(R, Hf, Hb, isotropic=iso, out=nxt(R))
             if self._stations[i + 1]:
                 D, idx = bearing_whirl_stiffness_t(self._stations[i + 1], f, speed)
                 if idx:  # a bearing of zero stiffness and damping changes nothing
@@ -259,7 +264,7 @@ class Assembly:
             Hf, Hb = self._segment(seg, f, speed, method)
             joint = self.model.holder_joint if j == 0 else None
             R = tip_whirl_t(R, Hf, Hb, None if joint is None else joint_compliance_t(joint, f),
-                            isotropic=iso)
+                            isotropic=iso, out=nxt(R))
         return R
 
     def _static_chain(self, speed):

@@ -272,7 +272,7 @@ def _put(out, r, c, A, minus=False, base=None):
 
 
 def tip_whirl_t(R: np.ndarray, Hf: np.ndarray, Hb: np.ndarray, Cj: np.ndarray | None = None,
-                isotropic: bool = False) -> np.ndarray:
+                isotropic: bool = False, out: np.ndarray | None = None) -> np.ndarray:
     """tip_t in family coordinates: R (4, 4, n) the base's free-end receptance (``to_family_t``
     order), the segment's family blocks Hf, Hb (4, 4, n) on [U1, Ψ1, U2, Ψ2], an isotropic joint
     compliance Cj (4, 4, n, diagonal) or None. Returns B22 − B21 (R + B11 + Cj)⁻¹ B12, (4, 4, n).
@@ -280,7 +280,8 @@ def tip_whirl_t(R: np.ndarray, Hf: np.ndarray, Hb: np.ndarray, Cj: np.ndarray | 
     The segment's blocks are family-diagonal, so the 4×4 inverse is done by 2×2 blocks (Schur
     complement on the family partition, closed-form 2×2 inverses), entry by entry over frequency;
     ``isotropic`` (R itself family-diagonal, no bearing yet) reduces it to one 2×2 solve per
-    family. Frequencies where a 2×2 pivot block is near singular are re-solved densely."""
+    family. Frequencies where a 2×2 pivot block is near singular are re-solved densely.
+    out: an optional (4, 4, n) complex result buffer (not R)."""
     n = R.shape[-1]
     bad = np.zeros(n, dtype=bool)
     ws = _arena(n)
@@ -291,7 +292,8 @@ def tip_whirl_t(R: np.ndarray, Hf: np.ndarray, Hb: np.ndarray, Cj: np.ndarray | 
     Sbb = _plus(_blk(R, 2, 2), _blk(Hb, 0, 0), ws, cb)
     F, G = _blk(Hf, 0, 2), _blk(Hb, 0, 2)
     Uf, Ub = _blk(Hf, 2, 0), _blk(Hb, 2, 0)
-    out = np.empty((4, 4, n), dtype=complex)
+    if out is None:
+        out = np.empty((4, 4, n), dtype=complex)
     if isotropic:
         _put(out, 0, 0, _mm2(Uf, _mm2(_inv2(Sff, bad, ws), F, ws), ws), base=_blk(Hf, 2, 2))
         _put(out, 2, 2, _mm2(Ub, _mm2(_inv2(Sbb, bad, ws), G, ws), ws), base=_blk(Hb, 2, 2))

@@ -142,24 +142,29 @@ def _residual_terms(sec: Section, Omega: float, n_modes, w_hi, w: np.ndarray):
 _LOCAL = threading.local()
 
 
-def _scratch(m, n):
-    """A reused (m, n) complex buffer of this thread for the frequency functions (a fresh one each
+def _scratch(m, k):
+    """A reused (m, k) complex buffer of this thread for the frequency functions (a fresh one each
     call would page-fault through megabytes)."""
     buf = getattr(_LOCAL, "g", None)
-    if buf is None or buf.shape[1] != n or buf.shape[0] < m:
-        buf = _LOCAL.g = np.empty((max(m, 32), n), dtype=complex)
-    return buf[:m]
+    if buf is None or buf.size < m * k:
+        buf = _LOCAL.g = np.empty(max(m, 32) * k, dtype=complex)
+    return buf[:m * k].reshape(m, k)  # contiguous, so reshapes stay views
 
 
 def _combine(terms, n, same):
-    """Σ shapes.T g as one matrix product over (terms × frequency) per whirl family:
-    (H_f, H_b), each (4, 4, n), frequency last."""
+    """Σ shapes.T g as one matrix product over (terms × frequency), both whirl families at once:
+    (H_f, H_b), each (4, 4, n), frequency last (views of one (16, 2, n) result)."""
     P = np.ascontiguousarray(np.concatenate([s for s, _, _ in terms]).T.astype(complex))  # (16, M)
-    G = _scratch(P.shape[1], n)
-    Hf = (P @ np.concatenate([gf for _, gf, _ in terms], out=G)).reshape(4, 4, n)
+    m = P.shape[1]
     if same:
+        G = _scratch(m, n)
+        Hf = (P @ np.concatenate([gf for _, gf, _ in terms], out=G)).reshape(4, 4, n)
         return Hf, Hf
-    return Hf, (P @ np.concatenate([gb for _, _, gb in terms], out=G)).reshape(4, 4, n)
+    G = _scratch(m, 2 * n).reshape(m, 2, n)
+    np.concatenate([gf for _, gf, _ in terms], out=G[:, 0])
+    np.concatenate([gb for _, _, gb in terms], out=G[:, 1])
+    H = (P @ G.reshape(m, 2 * n)).reshape(16, 2, n)
+    return H[:, 0].reshape(4, 4, n), H[:, 1].reshape(4, 4, n)
 
 
 def modal_whirl(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi: float, residual: bool):
