@@ -28,20 +28,7 @@ from scipy.linalg import LinAlgError, solve_banded
 
 from .model import Bearing, Joint, Material, Model, Segment, Tool
 
-try:  # the analytical side owns the result type; keep a compatible one until it lands
-    from .assembly import ToolTipFrf
-except ModuleNotFoundError as _exc:  # pragma: no cover - only before assembly.py exists
-    if _exc.name != f"{__package__}.assembly":
-        raise
-
-    @dataclass(frozen=True)
-    class ToolTipFrf:
-        frequency_hz: np.ndarray
-        H: np.ndarray
-        R: np.ndarray
-        speed_rpm: float
-        tool_id: str
-        method: str
+from .assembly import ToolTipFrf
 
 __all__ = ["DEFAULT_MAX_ELEMENT_LENGTH", "FemSystem", "cowper_shear_coefficient", "element_matrices",
            "fem_system", "model_fem_system", "fem_tool_tip_frf", "fem_segment_receptance"]
