@@ -26,7 +26,8 @@ from . import batched as bt
 from .bearings import bearing_static_stiffness, bearing_whirl_stiffness_t, modify_t
 from .coupling import (couple_family_t, from_family_t, joint_compliance_t, tip_whirl_t, to_family_t,
                        whirl_blocks_full)
-from .timoshenko import RPM_TO_RAD_S, section_of, segment_static_stiffness, segment_whirl_t
+from .timoshenko import (RPM_TO_RAD_S, prepare_sections, section_of, segment_static_stiffness,
+                         segment_whirl_t)
 
 __all__ = ["Assembly", "ToolTipFrf", "METHODS"]
 
@@ -235,6 +236,8 @@ class Assembly:
         Segments are axisymmetric, so each is two 4×4 family blocks and a coupling is 2×2 block
         algebra; R stays family-diagonal (``iso``) until the first bearing, whose kx ≠ ky and cross
         terms couple the families."""
+        secs = [section_of(s, self._material(s)) for s in (*self._pieces, *self.model.holder_segments)]
+        prepare_sections(secs, 2.0 * np.pi * f, speed * RPM_TO_RAD_S, method)  # all roots at once
         R, iso = None, True
         bufs = [np.empty((4, 4, f.size), dtype=complex) for _ in range(2)]  # ping-pong results
 
@@ -348,6 +351,7 @@ class Assembly:
         if hit is not None:
             self._seg_cache.move_to_end(key)
             return hit
+        prepare_sections(list(secs), 2.0 * np.pi * f, speed * RPM_TO_RAD_S, method)
         blocks = [self._tool_segment(seg, f, grid, speed, method) for seg in tool.segments]
         Cf, Cb = blocks[0]
         same = Cf is Cb

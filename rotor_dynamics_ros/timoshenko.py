@@ -27,7 +27,7 @@ import numpy as np
 from .batched import from_t, to_t
 
 
-__all__ = ["segment_receptance", "segment_whirl_t", "segment_static_stiffness", "natural_frequencies", "Section",
+__all__ = ["segment_receptance", "segment_whirl_t", "prepare_sections", "segment_static_stiffness", "natural_frequencies", "Section",
            "section_of", "planar_to_station", "planar_static_stiffness",
            "cowper_shear_coefficient", "RPM_TO_RAD_S"]
 
@@ -252,6 +252,25 @@ def segment_whirl_t(sec: Section, omega: np.ndarray, Omega: float, method: str =
         for o, h in zip(out, _whirl_blocks(sec, omega[pos], Omega, method, n_modes, residual)):
             o[:, :, pos] = h
     return tuple(out)
+
+
+def prepare_sections(secs, omega: np.ndarray, Omega: float, method: str = "analytical") -> None:
+    """Performance hint before computing several segments at one speed: find the eigen-solutions
+    of all of ``secs`` (Sections) for the frequencies omega (rad/s) at spin Omega in one vectorized
+    pass (``timoshenko_modes.prefetch_sections``) instead of segment by segment. Results are the
+    same; only "analytical" (default truncation) uses them."""
+    if method != "analytical" or not len(secs):
+        return
+    from . import timoshenko_modes as _modes
+
+    w_hi = max(_W_HI_FACTOR * float(np.max(omega)), 2.0 * math.pi * 2000.0)
+    secs = list(dict.fromkeys(secs))
+    _modes.prefetch_sections(secs, [0.0] * len(secs), [None] * len(secs), w_hi)
+    Oa = abs(float(Omega))
+    if Oa == 0.0:
+        return
+    Ns = [int(np.count_nonzero(~_modes.family_modes(x, 0.0, None, w_hi).nutation)) for x in secs]
+    _modes.prefetch_sections(secs + secs, [Oa] * len(secs) + [-Oa] * len(secs), Ns + Ns)
 
 
 def _whirl_blocks(sec, w, Omega, method, n_modes, residual):

@@ -29,7 +29,8 @@ import numpy as np
 
 from .timoshenko import Section
 
-__all__ = ["FamilyModes", "family_modes", "cutoff", "damped_poles", "damped_modes", "prefetch_families"]
+__all__ = ["FamilyModes", "family_modes", "cutoff", "damped_poles", "damped_modes", "prefetch_families",
+           "prefetch_sections"]
 
 _PTS_PER_MODE = 16  # scan points per expected root interval
 _RIGID_NUTATION = 1e-4  # below this ω_n/ω_1 the nutation root is taken as rigid (error (ω_n/ω_1)²)
@@ -163,15 +164,16 @@ def _gauss(n):
 def _shapes(sec: Section, w: np.ndarray, spin: float, damped: bool = False):
     """End values (m, 4), m_A = ∫ρAU², m_I = ∫ρIΨ² and strain energy k of the eigenfunctions at
     the roots w (complex roots and complex shapes, no conjugation, when damped)."""
-    L = sec.length
+    L = sec.length  # a float, or (m,) per root for several sections at once (_Sections)
+    Lc = np.asarray(L, dtype=float)[..., None]
     B = _char_matrix(sec, w, spin, damped)
     C = np.linalg.svd(B)[2][:, -1, :].conj()  # null vector: coefficients of the basis functions
     al, be, lam, de = (_alpha_beta_damped if damped else _alpha_beta)(sec, w, spin)
-    n = 16 * (3 + int(np.max(np.abs(al)) * L / math.pi * 10) // 16)  # few distinct sizes: cached
+    n = 16 * (3 + int(np.max(np.abs(al) * L) / math.pi * 10) // 16)  # few distinct sizes: cached
     x, wq = _gauss(n)
-    z = x[None, :] * L
+    z = x[None, :] * Lc
     s, c = np.sin(al[:, None] * z), np.cos(al[:, None] * z)
-    e1, e2 = np.exp(-be[:, None] * z), np.exp(be[:, None] * (z - L))
+    e1, e2 = np.exp(-be[:, None] * z), np.exp(be[:, None] * (z - Lc))
     C0, C1, C2, C3 = (C[:, j, None] for j in range(4))
     U = C0 * s + C1 * c + C2 * e1 + C3 * e2
     P = lam[:, None] * (C0 * c - C1 * s) - de[:, None] * C2 * e1 + de[:, None] * C3 * e2
@@ -180,7 +182,8 @@ def _shapes(sec: Section, w: np.ndarray, spin: float, damped: bool = False):
     mA = sec.rho_a * L * ((U * U) @ wq)
     mI = sec.rho_i * L * ((P * P) @ wq)
     # strain energy directly: for the nutation root ω²m − 2sωm_I cancels to a few digits
-    k = L * (sec.ei * dP * dP + sec.kga * (dU - P) ** 2) @ wq
+    ei, kga = np.asarray(sec.ei)[..., None], np.asarray(sec.kga)[..., None]
+    k = L * ((ei * dP * dP + kga * (dU - P) ** 2) @ wq)
     E = np.exp(-be * L)
     C0, C1, C2, C3 = C.T
     U0, UL = C1 + C2 + C3 * E, C0 * np.sin(al * L) + C1 * np.cos(al * L) + C2 * E + C3
@@ -251,21 +254,37 @@ def _family_modes(sec: Section, spin: float, n_modes, w_hi) -> FamilyModes:
     return hit
 
 
+class _Sections:
+    """Several sections' properties as arrays, one entry per evaluation point, so that the
+    elementwise formulas (_alpha_beta, _det, _refine, _shapes) run over many segments at once."""
+
+    def __init__(self, secs, idx):
+        idx = np.asarray(idx, dtype=int)
+        for name in ("length", "rho_a", "rho_i", "ei", "kga", "loss_factor"):
+            setattr(self, name, np.array([getattr(x, name) for x in secs], dtype=float)[idx])
+
+
 def _families_batch(sec: Section, spins, n_modes, w_hi):
     """FamilyModes of the undamped ``sec`` for each spin in ``spins``, all roots found together
     (every determinant evaluation is one vectorized call with a spin per point)."""
-    w_est = _first_elastic_estimate(sec)
-    rho, mA0, mI0 = _rigid_rotation(sec)
-    grids, gspin, gfam = [], [], []
+    return _families_multi([sec] * len(spins), list(spins), [n_modes] * len(spins), w_hi)
+
+
+def _families_multi(secs, spins, n_modes, w_hi):
+    """FamilyModes of family j = (undamped secs[j], spins[j], n_modes[j]), all families' scans,
+    refinements and shapes done together (per-point section properties, ``_Sections``)."""
+    grids, gfam = [], []
     nut_lo, nut_hi, nut_fam, rigid_nut = [], [], [], {}
-    for i, spin in enumerate(spins):
+    for i, (sec, spin) in enumerate(zip(secs, spins)):
+        w_est = _first_elastic_estimate(sec)
+        rho, mA0, mI0 = _rigid_rotation(sec)
         top = 0.999 * cutoff(sec, spin)
         if w_hi is not None:
             top = min(top, float(w_hi))
         lo = 0.02 * w_est
         if spin > 0:
             wn0 = 2.0 * spin * mI0 / (mA0 + mI0)
-            rigid_nut[i] = wn0
+            rigid_nut[i] = (wn0, rho, mA0, mI0)
             if wn0 > _RIGID_NUTATION * w_est:
                 a, b = 0.5 * wn0, min(1.5 * wn0, 0.9 * top)
                 if b > a:
@@ -274,43 +293,42 @@ def _families_batch(sec: Section, spins, n_modes, w_hi):
         if top > lo:
             # geometric + uniform grid: fine near the first mode, even spacing for the shear branch
             g = _scan_grid(sec, lo, top)
-            grids.append(g), gspin.append(np.full(g.size, spin)), gfam.append(np.full(g.size, i))
-    lo_b, hi_b, sp_b, fam_b, is_nut = [], [], [], [], []
+            grids.append(g), gfam.append(np.full(g.size, i))
+    sp_all = np.asarray(spins, dtype=float)
+    lo_b, hi_b, fam_b, is_nut = [], [], [], []
     if nut_lo:
-        a, b = np.array(nut_lo), np.array(nut_hi)
-        ns = np.array([spins[i] for i in nut_fam])
-        fa, fb = _det(sec, a, ns), _det(sec, b, ns)
-        ok = np.sign(fa) != np.sign(fb)
-        for j in np.nonzero(ok)[0]:
-            lo_b.append(a[j]), hi_b.append(b[j]), sp_b.append(ns[j]), fam_b.append(nut_fam[j])
-            is_nut.append(True)
+        a, b, nf = np.array(nut_lo), np.array(nut_hi), np.array(nut_fam)
+        S = _Sections(secs, nf)
+        fa, fb = _det(S, a, sp_all[nf]), _det(S, b, sp_all[nf])
+        for j in np.nonzero(np.sign(fa) != np.sign(fb))[0]:
+            lo_b.append(a[j]), hi_b.append(b[j]), fam_b.append(nf[j]), is_nut.append(True)
     if grids:
-        grid, gs, gf = np.concatenate(grids), np.concatenate(gspin), np.concatenate(gfam)
-        f = _det(sec, grid, gs)
+        grid, gf = np.concatenate(grids), np.concatenate(gfam)
+        f = _det(_Sections(secs, gf), grid, sp_all[gf])
         idx = np.nonzero((np.sign(f[:-1]) * np.sign(f[1:]) < 0) & (gf[:-1] == gf[1:]))[0]
         for i in range(len(spins)):
             sel = idx[gf[idx] == i]
-            if n_modes is not None:
-                sel = sel[:int(n_modes)]
+            if n_modes[i] is not None:
+                sel = sel[:int(n_modes[i])]
             lo_b.extend(grid[sel]), hi_b.extend(grid[sel + 1])
-            sp_b.extend([spins[i]] * sel.size), fam_b.extend([i] * sel.size)
-            is_nut.extend([False] * sel.size)
+            fam_b.extend([i] * sel.size), is_nut.extend([False] * sel.size)
     fam_b, is_nut = np.array(fam_b, int), np.array(is_nut, bool)
     if fam_b.size:
-        sp_b = np.array(sp_b, float)
-        roots = _refine(sec, sp_b, np.array(lo_b, float), np.array(hi_b, float))
-        ph, mA, mI, kk = _shapes(sec, roots, sp_b)
+        S, sp_b = _Sections(secs, fam_b), sp_all[fam_b]
+        roots = _refine(S, sp_b, np.array(lo_b, float), np.array(hi_b, float))
+        ph, mA, mI, kk = _shapes(S, roots, sp_b)
     out = []
     for i, spin in enumerate(spins):
         sel = fam_b == i
-        w, phi = roots[sel] if fam_b.size else np.zeros(0), ph[sel] if fam_b.size else np.zeros((0, 4))
-        a_m = mA[sel] if fam_b.size else np.zeros(0)
-        i_m = mI[sel] if fam_b.size else np.zeros(0)
-        k = kk[sel] if fam_b.size else np.zeros(0)
+        if fam_b.size:
+            w, phi, a_m, i_m, k = roots[sel], ph[sel], mA[sel], mI[sel], kk[sel]
+        else:
+            w, phi, a_m, i_m, k = np.zeros(0), np.zeros((0, 4)), np.zeros(0), np.zeros(0), np.zeros(0)
         nut = is_nut[sel]
         if i in rigid_nut and not np.any(nut):
             # elastic correction O((ω_n/ω_1)²) is below rounding: the rigid nutation mode
-            w, phi = np.r_[rigid_nut[i], w], np.vstack([rho[None], phi])
+            wn0, rho, mA0, mI0 = rigid_nut[i]
+            w, phi = np.r_[wn0, w], np.vstack([rho[None], phi])
             a_m, i_m, k, nut = np.r_[mA0, a_m], np.r_[mI0, i_m], np.r_[0.0, k], np.r_[True, nut]
         d = 2.0 * (w * (a_m + i_m) - spin * i_m)
         fam = FamilyModes(np.asarray(w, float), np.asarray(phi, float), np.asarray(d, float),
@@ -347,15 +365,25 @@ def damped_modes(sec: Section, spin: float, n_modes):
 def _damped_batch(sec: Section, spins, n_modes):
     """(p, φ, d) of ``damped_modes`` for each spin, the secant iterations and damped shapes of
     all families in one vectorized pass."""
-    fams = [family_modes(sec, sp, n_modes, None) for sp in spins]
+    return _damped_multi([sec] * len(spins), list(spins), [n_modes] * len(spins))
+
+
+def _damped_multi(secs, spins, n_modes):
+    """(p, φ, d) of family j = (secs[j], spins[j], n_modes[j]) for all j together."""
+    fams = [family_modes(x, sp, n, None) for x, sp, n in zip(secs, spins, n_modes)]
+    sizes = [f.omega.size for f in fams]
+    fi = np.repeat(np.arange(len(fams)), sizes)
+    S = _Sections(secs, fi)
     om = np.concatenate([f.omega for f in fams])
     kk, dd = np.concatenate([f.k for f in fams]), np.concatenate([f.d for f in fams])
-    sp = np.concatenate([np.full(f.omega.size, s) for f, s in zip(fams, spins)])
-    g = 2.0 * sec.loss_factor * kk / np.where(dd > 0, om * dd, 1.0)
+    sp = np.asarray(spins, dtype=float)[fi]
+    gam = S.loss_factor
+    g = 2.0 * gam * kk / np.where(dd > 0, om * dd, 1.0)
     p = om * np.sqrt(1.0 + 1j * g)
-    if sec.loss_factor > 0.0 and p.size:
+    damped = gam > 0
+    if np.any(damped):
         def f(x):  # the damped characteristic determinant (eq. 12), holomorphic near the roots
-            return _det(sec, x, sp, damped=True)
+            return _det(S, x, sp, damped=True)
 
         x0, x1 = p * (1.0 + 1e-7), p
         f0, f1 = f(x0), f(x1)
@@ -363,34 +391,59 @@ def _damped_batch(sec: Section, spins, n_modes):
             dx = f1 - f0
             # a step below 1e-12 of the root is converged: the secant is superlinear, so the root
             # is then good to rounding (~1e-13, where the nutation root's steps only jitter)
-            ok = (dx != 0) & np.isfinite(dx) & (np.abs(x1 - x0) > 1e-12 * np.abs(x1))
+            ok = damped & (dx != 0) & np.isfinite(dx) & (np.abs(x1 - x0) > 1e-12 * np.abs(x1))
             if not np.any(ok):
                 break
             x2 = np.where(ok, x1 - f1 * (x1 - x0) / np.where(ok, dx, 1.0), x1)
             x0, f0, x1 = x1, f1, x2
             f1 = f(x1)
         # keep the estimate if the secant wandered off (another root, or no convergence)
-        good = np.isfinite(x1) & (np.abs(x1 - p) < 0.1 * np.abs(p) * max(sec.loss_factor, 1e-3))
+        good = damped & np.isfinite(x1) & (np.abs(x1 - p) < 0.1 * np.abs(p) * np.maximum(gam, 1e-3))
         p = np.where(good, x1, p)
     phi = np.concatenate([f.phi for f in fams]).astype(complex)
     d = dd.astype(complex)
-    if sec.loss_factor > 0 and p.size:
+    if np.any(damped):
         nut = np.concatenate([f.nutation for f in fams])
         phi0 = np.concatenate([f.phi for f in fams])
-        el = ~(nut & np.all(phi0 == _rigid_rotation(sec)[0], axis=1))
+        rigid = np.concatenate([np.tile(_rigid_rotation(x)[0], (n, 1)) for x, n in zip(secs, sizes)]) \
+            if fi.size else np.zeros((0, 4))
+        el = damped & ~(nut & np.all(phi0 == rigid, axis=1))
         if np.any(el):
-            ph, mA, mI, _ = _shapes(sec, p[el], sp[el], damped=True)
+            ph, mA, mI, _ = _shapes(_Sections(secs, fi[el]), p[el], sp[el], damped=True)
             # same scaling as the undamped shape (for continuity); the residue is scale-free
             scale = np.sum(phi0[el] * ph, axis=1) / np.sum(ph * ph, axis=1)
             ph, mA, mI = ph * scale[:, None], mA * scale ** 2, mI * scale ** 2
             phi[el], d[el] = ph, 2.0 * (p[el] * (mA + mI) - sp[el] * mI)
     out, start = [], 0
-    for fam in fams:
-        sl = slice(start, start + fam.omega.size)
-        start += fam.omega.size
+    for n in sizes:
+        sl = slice(start, start + n)
+        start += n
         v = (np.array(p[sl]), np.array(phi[sl]), np.array(d[sl]))
         for arr in v:
             arr.setflags(write=False)
         out.append(v)
     return out
 
+
+def prefetch_sections(secs, spins, n_modes, w_hi=None) -> None:
+    """``prefetch_families`` for many (section, spin, n_modes) families at once (e.g. every
+    segment of an assembly at a new speed): one scan, one refinement, one secant for all."""
+    fam_todo = {}
+    for x, sp, n in zip(secs, spins, n_modes):
+        und = replace(x, loss_factor=0.0)
+        if (und, float(sp), n, w_hi) not in _FAMILIES:
+            fam_todo[(und, float(sp), n, w_hi)] = None
+    if fam_todo:
+        keys = list(fam_todo)
+        for key, fam in zip(keys, _families_multi([k[0] for k in keys], [k[1] for k in keys],
+                                                  [k[2] for k in keys], w_hi)):
+            _store(_FAMILIES, key, fam)
+    dmp = {}
+    for x, sp, n in zip(secs, spins, n_modes if w_hi is None else ()):
+        if x.loss_factor > 0 and (x, float(sp), n) not in _DAMPED:
+            dmp[(x, float(sp), n)] = None
+    if dmp:
+        keys = list(dmp)
+        for key, v in zip(keys, _damped_multi([k[0] for k in keys], [k[1] for k in keys],
+                                              [k[2] for k in keys])):
+            _store(_DAMPED, key, v)
