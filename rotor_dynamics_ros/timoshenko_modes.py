@@ -230,26 +230,17 @@ def _store(cache: dict, key, value):
 
 def prefetch_families(sec: Section, spins, n_modes, w_hi=None) -> None:
     """Find the roots of several whirl families of ``sec`` (e.g. +|Ω| and −|Ω|) in one vectorized
-    pass (scan, refinement and shapes over all families at once) and cache them for
-    ``family_modes``; with hysteretic damping also their damped poles and shapes for
-    ``damped_poles``/``damped_modes`` (when w_hi is None, as the modal sum asks for them)."""
-    und = replace(sec, loss_factor=0.0)
-    todo = [float(x) for x in dict.fromkeys(spins) if (und, float(x), n_modes, w_hi) not in _FAMILIES]
-    if todo:
-        for sp, fam in zip(todo, _families_batch(und, tuple(todo), n_modes, w_hi)):
-            _store(_FAMILIES, (und, sp, n_modes, w_hi), fam)
-    if w_hi is None and sec.loss_factor > 0:
-        todo = [float(x) for x in dict.fromkeys(spins) if (sec, float(x), n_modes) not in _DAMPED]
-        if todo:
-            for sp, v in zip(todo, _damped_batch(sec, tuple(todo), n_modes)):
-                _store(_DAMPED, (sec, sp, n_modes), v)
+    pass and cache them for ``family_modes``; with hysteretic damping (and w_hi None, as the modal
+    sum asks) also their damped poles and shapes for ``damped_poles``/``damped_modes``."""
+    spins = [float(x) for x in spins]
+    prefetch_sections([sec] * len(spins), spins, [n_modes] * len(spins), w_hi)
 
 
 def _family_modes(sec: Section, spin: float, n_modes, w_hi) -> FamilyModes:
     key = (sec, spin, n_modes, w_hi)
     hit = _FAMILIES.get(key)
     if hit is None:
-        hit = _families_batch(sec, (spin,), n_modes, w_hi)[0]
+        hit = _families_multi([sec], [spin], [n_modes], w_hi)[0]
         _store(_FAMILIES, key, hit)
     return hit
 
@@ -262,12 +253,6 @@ class _Sections:
         idx = np.asarray(idx, dtype=int)
         for name in ("length", "rho_a", "rho_i", "ei", "kga", "loss_factor"):
             setattr(self, name, np.array([getattr(x, name) for x in secs], dtype=float)[idx])
-
-
-def _families_batch(sec: Section, spins, n_modes, w_hi):
-    """FamilyModes of the undamped ``sec`` for each spin in ``spins``, all roots found together
-    (every determinant evaluation is one vectorized call with a spin per point)."""
-    return _families_multi([sec] * len(spins), list(spins), [n_modes] * len(spins), w_hi)
 
 
 def _families_multi(secs, spins, n_modes, w_hi):
@@ -357,15 +342,9 @@ def damped_modes(sec: Section, spin: float, n_modes):
     key = (sec, float(spin), n_modes)
     hit = _DAMPED.get(key)
     if hit is None:
-        hit = _damped_batch(sec, (float(spin),), n_modes)[0]
+        hit = _damped_multi([sec], [float(spin)], [n_modes])[0]
         _store(_DAMPED, key, hit)
     return hit
-
-
-def _damped_batch(sec: Section, spins, n_modes):
-    """(p, φ, d) of ``damped_modes`` for each spin, the secant iterations and damped shapes of
-    all families in one vectorized pass."""
-    return _damped_multi([sec] * len(spins), list(spins), [n_modes] * len(spins))
 
 
 def _damped_multi(secs, spins, n_modes):

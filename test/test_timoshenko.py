@@ -234,3 +234,27 @@ def test_no_root_is_missed_on_a_long_slender_shaft():
         fwd, bwd = natural_frequencies(Segment(L, D), UNDAMPED, speed, n_modes=12)
         np.testing.assert_allclose(fwd, f_eb, rtol=2e-2)
         np.testing.assert_allclose(bwd, f_eb, rtol=2e-2)
+
+
+def test_eigen_solutions_batched_over_sections_equal_one_by_one():
+    """prefetch_sections (every segment's roots in one vectorized scan/refinement/secant, as the
+    assembly does at a new speed) finds the same roots, damped poles and shapes as the
+    per-family search."""
+    from rotor_dynamics_ros import timoshenko_modes as tm
+    from rotor_dynamics_ros.timoshenko import section_of
+
+    secs = [section_of(Segment(L, d), STEEL) for L, d in ((0.23, 0.09), (0.045, 0.018), (0.4, 0.02), (0.013, 0.11))]
+    spin = 3456.7  # rad/s, not used elsewhere in the tests, so nothing is cached yet
+    spins = [spin, -spin] * len(secs)
+    pairs = [x for x in secs for _ in (0, 1)]
+    single = [tm._families_multi([tm.replace(x, loss_factor=0.0)], [s], [3], None)[0]
+              for x, s in zip(pairs, spins)]
+    tm.prefetch_sections(pairs, spins, [3] * len(pairs))
+    single_d = [tm._damped_multi([x], [s], [3])[0] for x, s in zip(pairs, spins)]
+    for x, s, ref, ref_d in zip(pairs, spins, single, single_d):
+        got = tm.family_modes(x, s, 3, None)
+        np.testing.assert_allclose(got.omega, ref.omega, rtol=1e-11)
+        np.testing.assert_allclose(np.abs(got.phi), np.abs(ref.phi), rtol=1e-8, atol=1e-12)
+        p, _, d = tm.damped_modes(x, s, 3)
+        np.testing.assert_allclose(p, ref_d[0], rtol=1e-11)
+        np.testing.assert_allclose(d, ref_d[2], rtol=1e-7)
