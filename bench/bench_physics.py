@@ -73,6 +73,11 @@ def main(argv=None) -> int:
 
     # --- full assembly FRF, cold (a fresh Assembly at a new speed: spindle + bearings + holder + tool)
     # Ratios and targets use the best of the repeats: other load on the machine only adds time.
+    # One untimed warm-up per method first, at a speed used nowhere else: lazy imports, the
+    # allocator's first growth and the speed-independent Ω = 0 mode counts are process start-up,
+    # not the cost of a new speed (every timed call below still finds its eigen-solutions anew).
+    for method in ("analytical", "exact"):
+        Assembly(model).tool_tip_frf("T1", _new_speed(), f, method=method)
     for method in ("analytical", "exact"):
         med, best = _time(lambda: Assembly(model).tool_tip_frf("T1", _new_speed(), f, method=method), rep)
         result[f"full_{method}_s"] = best
