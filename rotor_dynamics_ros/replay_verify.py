@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 from rotor_dynamics_ros.recording import SESSION_METADATA_NAME
-from rotor_dynamics_ros.replay import INPUT_TYPES, OUTPUT_TYPES, ReplayError, Session, _Progress, message_class
+from rotor_dynamics_ros.session_file import INPUT_TYPES, OUTPUT_TYPES, Progress, ReplayError, Session, message_class
 
 def compare_fields(recorded, expected, rtol: float, atol: float = 0.0):
     """Field-by-field comparison of two messages of one type (the header is skipped).
@@ -146,7 +146,7 @@ def verify(path, *, model_path=None, rtol: float = 1e-6, progress: bool = True) 
         custom: dict = {}  # tool id -> Tool defined by a recorded ToolChange
         results: dict = {}  # configuration -> {(tool, speed) -> PipelineResult}; one computation, three outputs
         ids = set(inputs) | set(outputs)
-        bar = _Progress(sum(session.counts.get(i, 0) for i in ids), f"verify {path}", progress)
+        bar = Progress(sum(session.counts.get(i, 0) for i in ids), f"verify {path}", progress)
         t0 = None
         for channel, type_name, message in session.messages(ids):
             report.messages += 1
