@@ -24,8 +24,8 @@ import numpy as np
 
 from . import batched as bt
 from .bearings import bearing_static_stiffness, bearing_whirl_stiffness_t, modify_t
-from .coupling import (couple_family_t, from_family_t, joint_compliance_t, tip_whirl_t, to_family_t,
-                       whirl_blocks_full)
+from .coupling import (couple_family_t, from_family_t, joint_compliance_t, station_from_family,
+                       tip_whirl_t, to_family_t, whirl_blocks_full)
 from .timoshenko import (RPM_TO_RAD_S, prepare_sections, section_of, segment_static_stiffness,
                          segment_whirl_t)
 
@@ -194,7 +194,7 @@ class Assembly:
         (the spindle nose if there is no holder), cached. Read-only array."""
         f = _frequency(frequency_hz)
         s = _speed(speed_rpm)
-        R = bt.from_t(from_family_t(self._base(s, f, self._method(method)), np.sign(s)))
+        R = station_from_family(self._base(s, f, self._method(method)), np.sign(s))
         R.setflags(write=False)
         return R
 
@@ -318,7 +318,7 @@ class Assembly:
                 R[:, :, pos] = self._couple_tool(base[:, :, pos], tool, f[pos], speed, method)
             static_base = from_family_t(base[:, :, [np.argmin(f)]], np.sign(speed))[:, :, 0]
             R[:, :, ~pos] = to_family_t(self._static_tool(static_base, tool)[:, :, None], np.sign(speed))
-        R = bt.from_t(from_family_t(R, np.sign(speed)))
+        R = station_from_family(R, np.sign(speed))
         self._stats["tool_couplings"] += 1
         H = R[:, [0, 2]][:, :, [0, 2]]
         R.setflags(write=False)

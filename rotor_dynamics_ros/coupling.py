@@ -18,7 +18,7 @@ import numpy as np
 from . import batched as bt
 
 __all__ = ["couple_rigid", "couple_flexible", "tip_receptance", "joint_dynamic_stiffness",
-           "tip_t", "joint_compliance_t", "tip_whirl_t", "couple_family_t", "to_family_t", "from_family_t",
+           "tip_t", "joint_compliance_t", "tip_whirl_t", "couple_family_t", "to_family_t", "station_from_family", "from_family_t",
            "family_transform", "whirl_blocks_full", "WHIRL_T", "WHIRL_T_INV", "PLANAR_T"]
 
 
@@ -210,6 +210,14 @@ def _arena(n) -> _Arena:
         ar = arenas[n] = _Arena(n)
     ar.i = 0
     return ar
+
+
+def station_from_family(Rw: np.ndarray, spin_sign: float = 1.0) -> np.ndarray:
+    """Family-coordinate (4, 4, n), frequency last -> station order in the public (n, 4, 4)
+    layout, contiguous: one product straight into the transposed layout (no separate copy)."""
+    n = Rw.shape[-1]
+    M = _KRON[float(np.sign(spin_sign))][1]
+    return (Rw.reshape(16, n).T @ M.T).reshape(n, 4, 4)
 
 
 def _blk(A, r, c):
