@@ -34,7 +34,7 @@ import numpy as np
 
 from rotor_dynamics_ros import stability
 from rotor_dynamics_ros.assembly import Assembly
-from rotor_dynamics_ros.recommend import Recommendation, _blend, recommend
+from rotor_dynamics_ros.recommend import Recommendation, recommend, speed_dependent_boundary
 from rotor_dynamics_ros.stability_grid import refine_for_lobes
 from rotor_dynamics_ros.settings import (  # noqa: F401  (re-exported: the node and replay import them from here)
     _RANGES, MAX_FREQUENCY_POINTS, MAX_SPEED_RPM, METHODS, MILLING, Settings, check_speed,
@@ -192,43 +192,22 @@ class Pipeline:
 
     def _speed_dependent_boundary(self, tool, cutting) -> stability.Boundary:
         s = self.settings
-        grid, nodes = s.boundary_speed_rpm, s.frf_speeds_rpm
-        lo = float(min(grid.min(), nodes[0]))
+        nodes = s.frf_speeds_rpm
 
-        def node(speed):
+        def lobe_frf_at(speed):
             # Added (bisection) speeds are one-off: their FRF comes from the near-cacheless assembly so
             # that it never evicts the per-speed spindle receptances of the published grid.
             frf = None if speed in nodes else self.refine_assembly.tool_tip_frf(
                 tool, speed, self._frequency_hz, method=s.method)
-            f, H = self.lobe_frf(tool, speed, cutting, frf=frf)
-            # only the boundary is kept: the lobes are large (K x 2 x m per node)
-            return stability.stability_boundary(stability.zoa_lobes(f, H, cutting, speed_min_rpm=lo), grid)
+            return self.lobe_frf(tool, speed, cutting, frf=frf)
 
-        by_speed = {float(n): node(float(n)) for n in nodes}
-        todo = [(float(a), float(b)) for a, b in zip(nodes[:-1], nodes[1:])]
-        min_step = MIN_NODE_STEP * float(np.max(np.diff(nodes))) if nodes.size > 1 else 0.0
-        while todo:
-            a, b = todo.pop()
-            rows = (grid > a) & (grid < b)
-            da, db = by_speed[a].depth_limit_m[rows], by_speed[b].depth_limit_m[rows]
-            with np.errstate(invalid="ignore"):
-                split = np.any(np.maximum(da, db) > (1 + JUMP) * np.minimum(da, db))
-            if split and b - a > 1.5 * min_step:
-                mid = 0.5 * (a + b)
-                by_speed[mid] = node(mid)
-                todo += [(a, mid), (mid, b)]
-        speeds = np.array(sorted(by_speed))
-        depth, freq, lobe = _blend(speeds, [by_speed[x] for x in speeds], grid, np.arange(grid.size))
-        if speeds.size > 1:  # still disagreeing within the finest intervals: the smaller depth
-            j = np.clip(np.searchsorted(speeds, grid, side="right") - 1, 0, speeds.size - 2)
-            da = np.array([by_speed[speeds[k]].depth_limit_m[i] for i, k in enumerate(j)])
-            db = np.array([by_speed[speeds[k + 1]].depth_limit_m[i] for i, k in enumerate(j)])
-            with np.errstate(invalid="ignore"):
-                low = np.minimum(da, db)
-                jump = np.maximum(da, db) > (1 + JUMP) * low
-            depth = np.where(jump, low, depth)
-        self.boundary_frf_speeds[(tool, cutting)] = speeds
-        return stability.Boundary(grid, depth, freq, lobe, cutting, "rotating")
+        step = float(np.max(np.diff(nodes))) if nodes.size > 1 else float(s.frf_speed_step_rpm)
+        # keep_lobes=False: only the boundary is kept (the lobes are K x 2 x m per node, megabytes)
+        result = speed_dependent_boundary(
+            lobe_frf_at, nodes, cutting, speed_rpm=s.boundary_speed_rpm, idle=False, jump=JUMP,
+            safe_side=True, min_step_rpm=MIN_NODE_STEP * step, max_frfs=10 * nodes.size, keep_lobes=False)
+        self.boundary_frf_speeds[(tool, cutting)] = result.frf_speeds_rpm
+        return result.boundary
 
     def recommendation_in_range(self, speed: float, boundary, tool) -> Recommendation:
         """The recommendation at a speed inside [speed_min_rpm, speed_max_rpm], read from the

@@ -63,6 +63,28 @@ def _blend(nodes: np.ndarray, node_boundaries, speeds: np.ndarray, rows: np.ndar
     return depth, fl[near, col], kl[near, col]
 
 
+def _disagree(da, db, jump: float):
+    """True where two depth limits differ by more than `jump` relative to the smaller (inf counts)."""
+    with np.errstate(invalid="ignore"):
+        return np.maximum(da, db) > (1 + jump) * np.minimum(da, db)
+
+
+def _safe_side(nodes: np.ndarray, node_boundaries, speeds: np.ndarray, rows: np.ndarray, depth, jump: float):
+    """`depth` (as _blend gives it), except where the boundaries of the two nodes around a speed
+    disagree by more than `jump`: there the smaller of the two. A lobe edge that moves between two FRF
+    speeds makes one node boundary deep where the other is shallow, and interpolating across the edge
+    would be optimistic (default model, T2 at 33 750 rpm: 24 % above the FRF-at-that-speed value)."""
+    if nodes.size < 2:
+        return depth
+    j = np.clip(np.searchsorted(nodes, speeds, side="right") - 1, 0, nodes.size - 2)
+    dl = np.stack([b.depth_limit_m[rows] for b in node_boundaries])
+    col = np.arange(speeds.size)
+    da, db = dl[j, col], dl[j + 1, col]
+    with np.errstate(invalid="ignore"):
+        low = np.minimum(da, db)
+    return np.where(_disagree(da, db, jump), low, depth)
+
+
 def _nan_boundary(s):
     return Boundary(s, np.full(s.size, np.nan), np.full(s.size, np.nan), np.full(s.size, -1))
 
@@ -71,8 +93,10 @@ def _nan_boundary(s):
 class SpeedDependentBoundary:
     """boundary: FRF at each speed (interpolated between node FRFs), label "rotating";
     idle: the same cut with the FRF at 0 rpm everywhere (label "idle"), or None;
-    frf_speeds_rpm (J,): the node speeds; node_lobes: the J Lobes; timings_s: seconds per stage;
-    error_estimate: the adaptive refinement's accepted interpolation difference (None if not adaptive).
+    frf_speeds_rpm (J,): the node speeds (with any added by refinement); node_lobes: the J Lobes, or ()
+    when computed with keep_lobes=False; timings_s: seconds per stage; error_estimate: the rtol
+    refinement's accepted interpolation difference (None if not refined by rtol);
+    safe_side_jump: the `jump` of the safe-side rule if it was applied, else None.
     speed_rpm, depth_limit_m, chatter_frequency_hz, lobe: those of `boundary`.
     """
 
@@ -82,6 +106,7 @@ class SpeedDependentBoundary:
     node_lobes: tuple = field(repr=False, default=())
     timings_s: dict = field(default_factory=dict)
     error_estimate: float | None = None
+    safe_side_jump: float | None = None
 
     speed_rpm = property(lambda self: self.boundary.speed_rpm)
     depth_limit_m = property(lambda self: self.boundary.depth_limit_m)
@@ -91,28 +116,44 @@ class SpeedDependentBoundary:
 
     def at(self, speed_rpm) -> Boundary:
         """The rotating boundary evaluated at any speeds (p,), by the same node interpolation
-        (outside the nodes' range: the end node's FRF)."""
+        (outside the nodes' range: the end node's FRF; the safe-side rule too if it was used)."""
         s = check_speed_grid(speed_rpm)
         nodes = self.frf_speeds_rpm
+        if len(self.node_lobes) != nodes.size:
+            raise ValueError("at: the node lobes were not kept (keep_lobes=False); only the boundary on its "
+                             "own speed grid is available")
         j = np.clip(np.searchsorted(nodes, s, side="right") - 1, 0, max(nodes.size - 2, 0))
         used = set(np.concatenate([j, np.minimum(j + 1, nodes.size - 1)]).tolist())
         bounds = [stability_boundary(self.node_lobes[i], s) if i in used else _nan_boundary(s)
                   for i in range(nodes.size)]
-        depth, freq, lobe = _blend(nodes, bounds, s, np.arange(s.size))
+        rows = np.arange(s.size)
+        depth, freq, lobe = _blend(nodes, bounds, s, rows)
+        if self.safe_side_jump is not None:
+            depth = _safe_side(nodes, bounds, s, rows, depth, self.safe_side_jump)
         return Boundary(s, depth, freq, lobe, self.boundary.cutting, "rotating")
 
 
 def speed_dependent_boundary(frf_at_speed, speed_grid_rpm, cutting: CuttingConditions, *,
                              speed_rpm=None, H_workpiece=None, idle: bool = True, rtol: float | None = None,
-                             min_step_rpm: float = 150.0, max_frfs: int = 200) -> SpeedDependentBoundary:
+                             jump: float | None = None, safe_side: bool = False, min_step_rpm: float = 150.0,
+                             max_frfs: int = 200, keep_lobes: bool = True) -> SpeedDependentBoundary:
     """Stability boundary where each speed uses the FRF at (about) that speed.
 
-    frf_at_speed: callable speed_rpm -> ToolTipFrf (or (frequency_hz, H)), H (n, 2, 2) m/N.
+    frf_at_speed: callable speed_rpm -> ToolTipFrf (or (frequency_hz, H)), H (n, 2, 2) m/N, on any
+    frequency grid (it may differ per speed). It is called for every node and for every speed the
+    refinement adds (those are not in speed_grid_rpm, so the caller can tell them apart).
     speed_grid_rpm (J,): the FRF speeds (nodes), e.g. frf_speed_nodes(min, max, 2500).
     speed_rpm (p,): output speeds (default 501 points over the nodes' range).
-    rtol: if given, refine adaptively: an interval is halved while the interpolation across it differs
-    from the one through its midpoint FRF by more than rtol (relative, at any output speed inside), down to
-    min_step_rpm and at most max_frfs FRFs. error_estimate is the largest such difference accepted.
+    Refinement of the node intervals (at most one of):
+      rtol: halve an interval while the interpolation across it differs from the one through its
+        midpoint FRF by more than rtol (relative, at any output speed inside); error_estimate is the
+        largest such difference accepted.
+      jump: halve an interval while its two end boundaries differ by more than jump (relative to the
+        smaller) at an output speed inside it: a lobe edge moves between the two FRF speeds.
+    Both stop at min_step_rpm (no interval shorter is made) and at max_frfs FRFs.
+    safe_side (needs jump): where the boundaries of the two nodes around a speed still differ by more
+    than jump, the smaller depth instead of the interpolation (conservative).
+    keep_lobes: keep each node's Lobes (needed by `.at`; K x 2 x m each, megabytes on fine grids).
     Returns the rotating and (if idle) the idle-FRF boundary, with seconds per stage in timings_s.
     """
     nodes = np.unique(check_speed_grid(speed_grid_rpm, "speed_grid_rpm"))
@@ -120,8 +161,15 @@ def speed_dependent_boundary(frf_at_speed, speed_grid_rpm, cutting: CuttingCondi
         grid = np.linspace(nodes[0], nodes[-1], 501) if nodes.size > 1 else nodes.copy()
     else:
         grid = check_speed_grid(speed_rpm)
-    if rtol is not None and not (rtol > 0 and math.isfinite(rtol)):
-        raise ValueError(f"rtol: must be > 0, got {rtol!r}")
+    for name, value in (("rtol", rtol), ("jump", jump)):
+        if value is not None and not (value > 0 and math.isfinite(value)):
+            raise ValueError(f"{name}: must be > 0, got {value!r}")
+    if rtol is not None and jump is not None:
+        raise ValueError("rtol, jump: give at most one refinement criterion")
+    if safe_side and jump is None:
+        raise ValueError("safe_side: needs jump (the disagreement that counts as a moving lobe edge)")
+    if not (min_step_rpm > 0 and math.isfinite(min_step_rpm)):
+        raise ValueError(f"min_step_rpm: must be > 0, got {min_step_rpm!r}")
     lo = float(min(grid.min(), nodes[0]))
     timings = {"frf": 0.0, "lobes": 0.0, "boundary": 0.0}
 
@@ -134,29 +182,36 @@ def speed_dependent_boundary(frf_at_speed, speed_grid_rpm, cutting: CuttingCondi
         timings["lobes"] += time.perf_counter() - t1
         return lobes
 
-    by_speed = {}  # node speed -> (Lobes, Boundary on the output grid)
+    by_speed = {}  # node speed -> (Lobes or None, Boundary on the output grid)
 
     def add(speed):
         lobes = lobes_at(speed)
         t0 = time.perf_counter()
-        by_speed[float(speed)] = (lobes, stability_boundary(lobes, grid))
+        by_speed[float(speed)] = (lobes if keep_lobes else None, stability_boundary(lobes, grid))
         timings["boundary"] += time.perf_counter() - t0
 
     for sp in nodes:
         add(sp)
     error_estimate = 0.0
-    if rtol is not None and nodes.size > 1:
+    if (rtol is not None or jump is not None) and nodes.size > 1:
         todo = [(float(a), float(b)) for a, b in zip(nodes[:-1], nodes[1:])]
         while todo:
             a, b = todo.pop()
             rows = np.flatnonzero((grid > a) & (grid < b))
             if rows.size == 0:
                 continue
+            # jump: the 1e-9 lets binary halvings of the node step reach exactly min_step_rpm
+            if jump is not None and not (0.5 * (b - a) >= min_step_rpm * (1 - 1e-9) and np.any(_disagree(
+                    by_speed[a][1].depth_limit_m[rows], by_speed[b][1].depth_limit_m[rows], jump))):
+                continue
             if len(by_speed) >= max_frfs:
                 error_estimate = math.inf
                 break
             mid = 0.5 * (a + b)
             add(mid)
+            if jump is not None:
+                todo += [(a, mid), (mid, b)]
+                continue
             ends = np.array([a, b])
             coarse, _, _ = _blend(ends, [by_speed[a][1], by_speed[b][1]], grid[rows], rows)
             fine, _, _ = _blend(np.array([a, mid, b]), [by_speed[x][1] for x in (a, mid, b)], grid[rows], rows)
@@ -167,9 +222,13 @@ def speed_dependent_boundary(frf_at_speed, speed_grid_rpm, cutting: CuttingCondi
             else:
                 error_estimate = max(error_estimate, err)
         nodes = np.array(sorted(by_speed))
-    node_lobes = tuple(by_speed[float(x)][0] for x in nodes)
+    node_lobes = tuple(by_speed[float(x)][0] for x in nodes) if keep_lobes else ()
     t0 = time.perf_counter()
-    depth, freq, lobe = _blend(nodes, [by_speed[float(x)][1] for x in nodes], grid, np.arange(grid.size))
+    node_boundaries = [by_speed[float(x)][1] for x in nodes]
+    rows = np.arange(grid.size)
+    depth, freq, lobe = _blend(nodes, node_boundaries, grid, rows)
+    if safe_side:
+        depth = _safe_side(nodes, node_boundaries, grid, rows, depth, jump)
     timings["boundary"] += time.perf_counter() - t0
     rotating = Boundary(grid, depth, freq, lobe, cutting, "rotating")
     idle_boundary = None
@@ -179,7 +238,8 @@ def speed_dependent_boundary(frf_at_speed, speed_grid_rpm, cutting: CuttingCondi
         idle_boundary = stability_boundary(idle_lobes, grid, label="idle")
         timings["boundary"] += time.perf_counter() - t0
     return SpeedDependentBoundary(rotating, idle_boundary, nodes, node_lobes, timings,
-                                  error_estimate if rtol is not None else None)
+                                  error_estimate if rtol is not None else None,
+                                  jump if safe_side else None)
 
 
 def interpolation_error(frf_at_speed, result: SpeedDependentBoundary, cutting: CuttingConditions,
