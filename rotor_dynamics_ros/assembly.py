@@ -226,9 +226,10 @@ class Assembly:
             self._cache.popitem(last=False)
         return R
 
-    def _segment(self, seg, f, speed, method):
+    def _segment(self, seg, f, speed, method, out=None):
         sec = section_of(seg, self._material(seg))
-        return _in_order(segment_whirl_t(sec, 2.0 * np.pi * f, speed * RPM_TO_RAD_S, method), speed)
+        return _in_order(segment_whirl_t(sec, 2.0 * np.pi * f, speed * RPM_TO_RAD_S, method, out=out),
+                         speed)
 
     def _build_dynamic(self, speed, f, method):
         """(4, 4, n) whirl-coordinate receptance at the holder free end, f > 0.
@@ -240,12 +241,13 @@ class Assembly:
         prepare_sections(secs, 2.0 * np.pi * f, speed * RPM_TO_RAD_S, method)  # all roots at once
         R, iso = None, True
         bufs = [np.empty((4, 4, f.size), dtype=complex) for _ in range(2)]  # ping-pong results
+        seg_buf = np.empty(32 * f.size, dtype=complex)  # each piece's blocks, used once
 
         def nxt(R):
             return bufs[1] if R is bufs[0] else bufs[0]
 
         for i, seg in enumerate(self._pieces):
-            Hf, Hb = self._segment(seg, f, speed, method)
+            Hf, Hb = self._segment(seg, f, speed, method, seg_buf)
             if i == 0:
                 if self._stations[0] and bearing_whirl_stiffness_t(self._stations[0], f[:1], speed)[1]:
                     # bearings on end 1: modify the whole segment, keep end 2
@@ -264,7 +266,7 @@ class Assembly:
                 if idx:  # a bearing of zero stiffness and damping changes nothing
                     R, iso = modify_t(R, idx, D), False
         for j, seg in enumerate(self.model.holder_segments):
-            Hf, Hb = self._segment(seg, f, speed, method)
+            Hf, Hb = self._segment(seg, f, speed, method, seg_buf)
             joint = self.model.holder_joint if j == 0 else None
             R = tip_whirl_t(R, Hf, Hb, None if joint is None else joint_compliance_t(joint, f),
                             isotropic=iso, out=nxt(R))

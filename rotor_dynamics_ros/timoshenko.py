@@ -238,15 +238,17 @@ def segment_t(sec: Section, omega: np.ndarray, Omega: float, method: str = "anal
 
 
 def segment_whirl_t(sec: Section, omega: np.ndarray, Omega: float, method: str = "analytical",
-                    n_modes=None, residual: bool = True):
+                    n_modes=None, residual: bool = True, out=None):
     """The segment receptance in whirl coordinates: (H_f, H_b), each (4, 4, n) complex on the
     planar [U1, Ψ1, U2, Ψ2], frequency last; omega (n,) rad/s, Omega rad/s. H_f relates
     (ux + i uy, θy − iθx) to (Fx + i Fy, My − iMx) at both ends, H_b the conjugate pair:
     H_f = R_xx − iR_xy, H_b = R_xx + iR_xy (the two whirl families, J = ρI(ω² ∓ 2Ωω)). An
-    axisymmetric segment's 8×8 receptance is these two 4×4 blocks. NaN where omega == 0."""
+    axisymmetric segment's 8×8 receptance is these two 4×4 blocks. NaN where omega == 0.
+    out: optional flat complex scratch (≥ 32 n) for the analytical result when all omega > 0 (the
+    returned blocks are then views of it: for a caller that uses them before the next call)."""
     pos = omega > 0
     if np.all(pos):
-        return _whirl_blocks(sec, omega, Omega, method, n_modes, residual)
+        return _whirl_blocks(sec, omega, Omega, method, n_modes, residual, out)
     out = [np.full((4, 4, omega.size), np.nan, dtype=complex) for _ in range(2)]
     if np.any(pos):
         for o, h in zip(out, _whirl_blocks(sec, omega[pos], Omega, method, n_modes, residual)):
@@ -273,14 +275,14 @@ def prepare_sections(secs, omega: np.ndarray, Omega: float, method: str = "analy
     _modes.prefetch_sections(secs + secs, [Oa] * len(secs) + [-Oa] * len(secs), Ns + Ns)
 
 
-def _whirl_blocks(sec, w, Omega, method, n_modes, residual):
+def _whirl_blocks(sec, w, Omega, method, n_modes, residual, out=None):
     if method == "exact":
         Hf = to_t(_planar_exact(sec, w, Omega, sec.loss_factor))
         return Hf, (Hf if Omega == 0.0 else to_t(_planar_exact(sec, w, -Omega, sec.loss_factor)))
     from .timoshenko_modal_sum import modal_whirl
 
     w_hi = max(_W_HI_FACTOR * float(w.max()), 2.0 * math.pi * 2000.0)
-    return modal_whirl(sec, w, Omega, n_modes, w_hi, residual)
+    return modal_whirl(sec, w, Omega, n_modes, w_hi, residual, out)
 
 
 def segment_static_stiffness(segment, material) -> np.ndarray:

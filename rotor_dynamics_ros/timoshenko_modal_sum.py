@@ -151,28 +151,32 @@ def _scratch(m, k):
     return buf[:m * k].reshape(m, k)  # contiguous, so reshapes stay views
 
 
-def _combine(terms, n, same):
+def _combine(terms, n, same, out=None):
     """Σ shapes.T g as one matrix product over (terms × frequency), both whirl families at once:
-    (H_f, H_b), each (4, 4, n), frequency last (views of one (16, 2, n) result)."""
+    (H_f, H_b), each (4, 4, n), frequency last (views of one (16, 2, n) result). out: optional
+    flat complex buffer of ≥ 32 n entries to hold the result (a caller that does not keep it)."""
     P = np.ascontiguousarray(np.concatenate([s for s, _, _ in terms]).T.astype(complex))  # (16, M)
     m = P.shape[1]
     if same:
         G = _scratch(m, n)
-        Hf = (P @ np.concatenate([gf for _, gf, _ in terms], out=G)).reshape(4, 4, n)
+        o = None if out is None else out[:16 * n].reshape(16, n)
+        Hf = np.matmul(P, np.concatenate([gf for _, gf, _ in terms], out=G), out=o).reshape(4, 4, n)
         return Hf, Hf
     G = _scratch(m, 2 * n).reshape(m, 2, n)
     np.concatenate([gf for _, gf, _ in terms], out=G[:, 0])
     np.concatenate([gb for _, _, gb in terms], out=G[:, 1])
-    H = (P @ G.reshape(m, 2 * n)).reshape(16, 2, n)
+    o = None if out is None else out[:32 * n].reshape(16, 2 * n)
+    H = np.matmul(P, G.reshape(m, 2 * n), out=o).reshape(16, 2, n)
     return H[:, 0].reshape(4, 4, n), H[:, 1].reshape(4, 4, n)
 
 
-def modal_whirl(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi: float, residual: bool):
+def modal_whirl(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi: float, residual: bool,
+                out=None):
     """The modal sum as whirl receptances (H_f, H_b), each (4, 4, n) on [U1, Ψ1, U2, Ψ2],
     frequency last: H_f = R_xx − iR_xy (coordinates ux + i uy, θy − iθx), H_b = R_xx + iR_xy.
-    At Ω = 0 both are the same array."""
+    At Ω = 0 both are the same array. out: see ``_combine``."""
     terms, same = _whirl_terms(sec, w, Omega, n_modes, w_hi, residual)
-    return _combine(terms, w.size, same)
+    return _combine(terms, w.size, same, out)
 
 
 def modal_blocks(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi: float, residual: bool):
