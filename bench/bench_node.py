@@ -32,7 +32,7 @@ from rotor_dynamics_msgs.msg import (  # noqa: E402
 )
 from std_msgs.msg import Float64  # noqa: E402
 
-from rotor_dynamics_ros.demo import claim_domain_id  # noqa: E402
+from rotor_dynamics_ros.domain_id import claim_domain_id  # noqa: E402
 from rotor_dynamics_ros.model import DEFAULT_MODEL_PATH, load_model  # noqa: E402
 
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -10,33 +10,14 @@ never talks to other processes' ROS graphs.
 from __future__ import annotations
 
 import argparse
-import fcntl
 import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 
+from rotor_dynamics_ros.domain_id import claim_domain_id  # bench/bench_recording.py imports it from here too
+
 RAMP_RPM = (0.0, 5000.0, 10000.0, 15000.0, 20000.0, 25000.0, 30000.0, 35000.0, 40000.0)
-_LOCK_DIR = os.path.join(tempfile.gettempdir(), "rotor_dynamics_ros_domains")  # shared with test/conftest.py
-
-
-def claim_domain_id() -> int:
-    """ROS_DOMAIN_ID if set; otherwise a domain id in 1..101 that no other process holds a lock on."""
-    if os.environ.get("ROS_DOMAIN_ID"):
-        return int(os.environ["ROS_DOMAIN_ID"])
-    os.makedirs(_LOCK_DIR, exist_ok=True)
-    start = os.getpid() % 101
-    for k in range(101):
-        domain = 1 + (start + k) % 101
-        fd = os.open(os.path.join(_LOCK_DIR, f"{domain}.lock"), os.O_CREAT | os.O_RDWR, 0o666)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            os.close(fd)
-            continue
-        return domain  # the fd stays open (and locked) until the process exits
-    raise RuntimeError("no free ROS domain id in 1..101")
 
 
 HEADER = (f"{'tool':<5} {'speed rpm':>9} {'critical mm':>11} {'recommended mm':>14} {'chatter Hz':>10} "
