@@ -18,8 +18,8 @@ import numpy as np
 from . import batched as bt
 
 __all__ = ["couple_rigid", "couple_flexible", "tip_receptance", "joint_dynamic_stiffness",
-           "tip_t", "joint_compliance_t", "tip_whirl_t", "couple_family_t", "to_family_t", "station_from_family", "from_family_t",
-           "family_transform", "whirl_blocks_full", "WHIRL_T", "WHIRL_T_INV", "PLANAR_T"]
+           "tip_t", "joint_compliance_t", "tip_whirl_t", "couple_family_t", "to_family_t",
+           "station_from_family", "from_family_t", "family_transform", "whirl_blocks_full", "WHIRL_T", "WHIRL_T_INV", "PLANAR_T"]
 
 
 def _blocks(M: np.ndarray, name: str):

@@ -27,8 +27,8 @@ import numpy as np
 from .batched import from_t, to_t
 
 
-__all__ = ["segment_receptance", "segment_whirl_t", "prepare_sections", "segment_static_stiffness", "natural_frequencies", "Section",
-           "section_of", "planar_to_station", "planar_static_stiffness",
+__all__ = ["segment_receptance", "segment_whirl_t", "prepare_sections", "segment_static_stiffness",
+           "natural_frequencies", "Section", "section_of", "planar_to_station", "planar_static_stiffness",
            "cowper_shear_coefficient", "RPM_TO_RAD_S"]
 
 RPM_TO_RAD_S = 2.0 * math.pi / 60.0

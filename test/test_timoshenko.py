@@ -243,7 +243,8 @@ def test_eigen_solutions_batched_over_sections_equal_one_by_one():
     from rotor_dynamics_ros import timoshenko_modes as tm
     from rotor_dynamics_ros.timoshenko import section_of
 
-    secs = [section_of(Segment(L, d), STEEL) for L, d in ((0.23, 0.09), (0.045, 0.018), (0.4, 0.02), (0.013, 0.11))]
+    secs = [section_of(Segment(L, d), STEEL)
+            for L, d in ((0.23, 0.09), (0.045, 0.018), (0.4, 0.02), (0.013, 0.11))]
     spin = 3456.7  # rad/s, not used elsewhere in the tests, so nothing is cached yet
     spins = [spin, -spin] * len(secs)
     pairs = [x for x in secs for _ in (0, 1)]
