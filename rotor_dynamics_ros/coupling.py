@@ -190,13 +190,22 @@ class _Arena:
 
     def __init__(self, n):
         self.buf = np.empty((_ARENA_ROWS, n), dtype=complex)
+        self.tmp = np.empty(n, dtype=complex)
         self.i = 0
+        self.free = []
 
     def take(self):
+        if self.free:  # the most recently released row: still in cache
+            return self.free.pop()
         if self.i >= _ARENA_ROWS:  # never for the couplings here; stay correct if it happens
             return np.empty(self.buf.shape[1], dtype=complex)
         self.i += 1
         return self.buf[self.i - 1]
+
+    def give(self, *blocks):
+        """Release the rows of 2×2 blocks that are no longer needed."""
+        for b in blocks:
+            self.free.extend((b[1][1], b[1][0], b[0][1], b[0][0]))
 
 
 def _arena(n) -> _Arena:
@@ -209,6 +218,7 @@ def _arena(n) -> _Arena:
             arenas.clear()
         ar = arenas[n] = _Arena(n)
     ar.i = 0
+    ar.free.clear()
     return ar
 
 
@@ -228,7 +238,7 @@ def _blk(A, r, c):
 def _mm2(A, B, ws):
     """2×2 block product per frequency on nested-list blocks, into arena rows."""
     out = [[None, None], [None, None]]
-    tmp = ws.take()
+    tmp = ws.tmp
     for i in range(2):
         for j in range(2):
             c = np.multiply(A[i][0], B[0][j], out=ws.take())
@@ -247,10 +257,12 @@ def _inv2(A, bad, ws):
     bad |= np.abs(det) <= _INV2_TOL * (np.abs(p) + np.abs(q))
     r = np.divide(1.0, det, out=det, where=~bad)
     r[bad] = 1.0
+    ws.free.extend((p, q))
     out = [[np.multiply(A[1][1], r, out=ws.take()), np.multiply(A[0][1], r, out=ws.take())],
            [np.multiply(A[1][0], r, out=ws.take()), np.multiply(A[0][0], r, out=ws.take())]]
     np.negative(out[0][1], out=out[0][1])
     np.negative(out[1][0], out=out[1][0])
+    ws.free.append(r)
     return out
 
 
@@ -309,16 +321,35 @@ def tip_whirl_t(R: np.ndarray, Hf: np.ndarray, Hb: np.ndarray, Cj: np.ndarray | 
         out[2:, :2] = 0.0
     else:
         Sfb, Sbf = _blk(R, 0, 2), _blk(R, 2, 0)
+        # intermediate 2×2 blocks go back to the arena after their last use (ws.give), so the
+        # working set stays a few dozen rows and in cache
         a = _inv2(Sff, bad, ws)
+        ws.give(Sff)
         P1, P2 = _mm2(a, Sfb, ws), _mm2(Sbf, a, ws)
-        w = _inv2(_minus(Sbb, _mm2(Sbf, P1, ws), ws), bad, ws)
+        SP = _mm2(Sbf, P1, ws)
+        Wm = _minus(Sbb, SP, ws)
+        ws.give(Sbb, SP)
+        w = _inv2(Wm, bad, ws)
+        ws.give(Wm)
         wG = _mm2(w, G, ws)
-        Y = _mm2(w, _mm2(P2, F, ws), ws)
+        P2F = _mm2(P2, F, ws)
+        ws.give(P2)
+        Y = _mm2(w, P2F, ws)
+        ws.give(w, P2F)
         # X = S⁻¹ diag(F, G) = [[aF + P1 Y, −P1 wG], [−Y, wG]]
-        Xff = _plus(_mm2(a, F, ws), _mm2(P1, Y, ws), ws)
-        _put(out, 0, 0, _mm2(Uf, Xff, ws), base=_blk(Hf, 2, 2))
-        _put(out, 0, 2, _mm2(Uf, _mm2(P1, wG, ws), ws))
-        _put(out, 2, 0, _mm2(Ub, Y, ws))
+        aF, P1Y = _mm2(a, F, ws), _mm2(P1, Y, ws)
+        Xff = _plus(aF, P1Y, ws)
+        ws.give(aF, P1Y, a)
+        t = _mm2(Uf, Xff, ws)
+        _put(out, 0, 0, t, base=_blk(Hf, 2, 2))
+        ws.give(t, Xff)
+        t = _mm2(P1, wG, ws)
+        t2 = _mm2(Uf, t, ws)
+        _put(out, 0, 2, t2)
+        ws.give(t, t2, P1)
+        t = _mm2(Ub, Y, ws)
+        _put(out, 2, 0, t)
+        ws.give(t, Y)
         _put(out, 2, 2, _mm2(Ub, wG, ws), base=_blk(Hb, 2, 2))
     if np.any(bad):  # near-singular block: the dense, pivoted solve at those frequencies
         B11, B12, B21, B22 = (np.zeros((4, 4, int(bad.sum())), dtype=complex) for _ in range(4))
