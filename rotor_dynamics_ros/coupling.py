@@ -373,13 +373,16 @@ def couple_family_t(A: np.ndarray, B: np.ndarray, Cd=None) -> np.ndarray:
     ws = _arena(n)
     S = _plus(_blk(A, 2, 2), _blk(B, 0, 0), ws, Cd)
     X = _inv2(S, bad, ws)
+    ws.give(S)
     XA21, XB12 = _mm2(X, _blk(A, 2, 0), ws), _mm2(X, _blk(B, 0, 2), ws)
+    ws.give(X)
     A12, B21 = _blk(A, 0, 2), _blk(B, 2, 0)
     out = np.empty((4, 4, n), dtype=complex)
-    _put(out, 0, 0, _mm2(A12, XA21, ws), base=_blk(A, 0, 0))
-    _put(out, 0, 2, _mm2(A12, XB12, ws))
-    _put(out, 2, 0, _mm2(B21, XA21, ws))
-    _put(out, 2, 2, _mm2(B21, XB12, ws), base=_blk(B, 2, 2))
+    for (r, c, U, V, base) in ((0, 0, A12, XA21, _blk(A, 0, 0)), (0, 2, A12, XB12, None),
+                               (2, 0, B21, XA21, None), (2, 2, B21, XB12, _blk(B, 2, 2))):
+        t = _mm2(U, V, ws)
+        _put(out, r, c, t, base=base)
+        ws.give(t)
     if np.any(bad):
         Sb = A[2:, 2:][:, :, bad] + B[:2, :2][:, :, bad]
         if Cd is not None:
