@@ -4,14 +4,12 @@ from __future__ import annotations
 
 import math
 import re
-import time
 
 import numpy as np
 import pytest
 
 rclpy = pytest.importorskip("rclpy")
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rotor_dynamics_msgs.msg import (  # noqa: E402
@@ -22,14 +20,11 @@ from std_msgs.msg import Float64  # noqa: E402
 from rotor_dynamics_ros.assembly import Assembly  # noqa: E402
 from rotor_dynamics_ros.conversions import frf_from_message  # noqa: E402
 from rotor_dynamics_ros.model import DEFAULT_MODEL_PATH, load_model  # noqa: E402
-from rotor_dynamics_ros.node import RotorDynamicsNode  # noqa: E402
 from rotor_dynamics_ros.pipeline import Pipeline, Settings  # noqa: E402
+from node_rig import FAST, NodeRig  # noqa: E402
 
 LATCHED = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
-# A narrower speed range than the default keeps each test's lobe computation short; the defaults are
-# exercised by the process test and the benchmark.
-FAST = {"speed_min_rpm": 10000.0, "speed_max_rpm": 30000.0, "frf_speed_step_rpm": 5000.0, "frequency_step_hz": 2.0}
 
 
 class Probe:
@@ -55,21 +50,9 @@ class Probe:
 
 @pytest.fixture
 def rig(ros_context, tmp_path):
-    params = [Parameter("record_directory", value=str(tmp_path / "sessions"))]
-    params += [Parameter(k, value=v) for k, v in FAST.items()]
-    node = RotorDynamicsNode(context=ros_context, parameter_overrides=params)
     probe = Probe(ros_context)
-    ex = SingleThreadedExecutor(context=ros_context)
-    ex.add_node(node)
-    ex.add_node(probe.node)
-
-    def spin_until(cond, timeout=20.0):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end:
-            ex.spin_once(timeout_sec=0.02)
-            if cond():
-                return True
-        return False
+    nr = NodeRig(ros_context, probe.node, record_directory=str(tmp_path / "sessions"))
+    node, ex, spin_until = nr.node, nr.executor, nr.spin_until
 
     def publish_speed(rpm):
         # The speed link is best effort: a sample sent while discovery is still settling can be lost,
@@ -83,9 +66,7 @@ def rig(ros_context, tmp_path):
         raise AssertionError(f"the node never received spindle_speed {rpm}")
 
     yield node, probe, spin_until, publish_speed, ex
-    ex.shutdown()
-    node.close()
-    node.destroy_node()
+    nr.close()
     probe.node.destroy_node()
 
 
@@ -93,7 +74,7 @@ def _settings():
     return Settings(**FAST)
 
 
-def _answer_for(probe, spin_until, speed, tool_id="T1"):
+def answer_for(probe, spin_until, speed, tool_id="T1"):
     ok = spin_until(lambda: any(m.spindle_speed_rpm == speed and m.tool_id == tool_id for m in probe.depth)
                     and any(m.spindle_speed_rpm == speed and m.tool_id == tool_id for m in probe.frf))
     assert ok, f"no answer for {tool_id} at {speed} rpm; diagnostics: {probe.pipeline_status()[1]}"
@@ -105,7 +86,7 @@ def _answer_for(probe, spin_until, speed, tool_id="T1"):
 def test_speed_gives_frf_and_recommendation_equal_to_offline_core(rig):
     node, probe, spin_until, publish_speed, _ = rig
     publish_speed(20000.0)
-    frf_msg, rec_msg = _answer_for(probe, spin_until, 20000.0)
+    frf_msg, rec_msg = answer_for(probe, spin_until, 20000.0)
 
     # Independent of the node: a fresh Assembly on the same model and grid.
     model = load_model(DEFAULT_MODEL_PATH)
@@ -150,14 +131,14 @@ def test_speed_gives_frf_and_recommendation_equal_to_offline_core(rig):
 def test_tool_change_at_cached_speed_recouples_only_the_tool(rig):
     node, probe, spin_until, publish_speed, _ = rig
     publish_speed(20000.0)
-    old_frf, _ = _answer_for(probe, spin_until, 20000.0, "T1")
+    old_frf, _ = answer_for(probe, spin_until, 20000.0, "T1")
     # Let the worker also finish warming; then count.
     assert spin_until(node.idle, 30.0)
     before = dict(node.pipeline.assembly.stats)
     n_old = sum(m.tool_id == "T1" for m in probe.frf)
 
     probe.tool.publish(ToolChange(tool_id="T2"))
-    new_frf, rec = _answer_for(probe, spin_until, 20000.0, "T2")
+    new_frf, rec = answer_for(probe, spin_until, 20000.0, "T2")
     after = dict(node.pipeline.assembly.stats)
     assert after["spindle_builds"] == before["spindle_builds"], (before, after)
     assert after["cache_misses"] == before["cache_misses"], (before, after)
@@ -178,7 +159,7 @@ def test_tool_change_at_cached_speed_recouples_only_the_tool(rig):
 def test_late_subscriber_gets_the_latched_state(rig, ros_context):
     node, probe, spin_until, publish_speed, ex = rig
     publish_speed(15000.0)
-    _answer_for(probe, spin_until, 15000.0)
+    answer_for(probe, spin_until, 15000.0)
     late = Probe(ros_context, namespace="")
     ex.add_node(late.node)
     try:
@@ -193,13 +174,13 @@ def test_late_subscriber_gets_the_latched_state(rig, ros_context):
 def test_burst_of_speeds_is_coalesced(rig):
     node, probe, spin_until, publish_speed, _ = rig
     publish_speed(10000.0)
-    _answer_for(probe, spin_until, 10000.0)
+    answer_for(probe, spin_until, 10000.0)
     assert spin_until(node.idle, 30.0)
     c0, d0 = node.computations, len(probe.depth)
     speeds = np.linspace(10100.0, 30000.0, 1000)
     for v in speeds:
         probe.speed.publish(Float64(data=float(v)))
-    _answer_for(probe, spin_until, float(speeds[-1]))
+    answer_for(probe, spin_until, float(speeds[-1]))
     assert spin_until(node.idle, 30.0)
     recomputations = node.computations - c0
     assert 1 <= recomputations <= 50, recomputations
@@ -223,7 +204,7 @@ def test_burst_of_speeds_is_coalesced(rig):
 def test_bad_input_reports_error_and_node_keeps_answering(rig, bad, needle):
     node, probe, spin_until, publish_speed, _ = rig
     publish_speed(12000.0)
-    _answer_for(probe, spin_until, 12000.0)
+    answer_for(probe, spin_until, 12000.0)
     n_frf = len(probe.frf)
     (probe.speed if isinstance(bad, Float64) else probe.tool).publish(bad)
 
@@ -235,14 +216,14 @@ def test_bad_input_reports_error_and_node_keeps_answering(rig, bad, needle):
     assert len(probe.frf) == n_frf  # nothing published for the bad input; the latched state stays
     assert node.tool.id == "T1"
     publish_speed(14000.0)
-    _answer_for(probe, spin_until, 14000.0, "T1")
+    answer_for(probe, spin_until, 14000.0, "T1")
     assert spin_until(lambda: probe.pipeline_status()[0].level == DiagnosticStatus.OK, 5.0)
 
 
 def test_parameter_updates_are_accepted_or_rejected(rig):
     node, probe, spin_until, publish_speed, _ = rig
     publish_speed(20000.0)
-    _, rec0 = _answer_for(probe, spin_until, 20000.0)
+    _, rec0 = answer_for(probe, spin_until, 20000.0)
 
     res = node.set_parameters([Parameter("safety_factor", value=0.5)])[0]
     assert res.successful, res.reason
@@ -282,7 +263,7 @@ def test_model_file_change_takes_effect(rig, tmp_path):
 
     node, probe, spin_until, publish_speed, _ = rig
     publish_speed(20000.0)
-    old, _ = _answer_for(probe, spin_until, 20000.0)
+    old, _ = answer_for(probe, spin_until, 20000.0)
     data = yaml.safe_load(open(DEFAULT_MODEL_PATH, encoding="utf-8"))
     for b in data["spindle"]["bearings"]:
         b["kx"], b["ky"] = 10 * float(b["kx"]), 10 * float(b["ky"])  # YAML 1.1 reads 5.5e7 as a string
@@ -309,7 +290,7 @@ def test_tool_change_is_answered_while_the_worker_is_busy(rig):
 
     node, probe, spin_until, publish_speed, _ = rig
     publish_speed(20000.0)
-    _answer_for(probe, spin_until, 20000.0)
+    answer_for(probe, spin_until, 20000.0)
     assert spin_until(node.idle, 30.0)
     hold, entered = threading.Event(), threading.Event()
     real_frf = node.pipeline.frf
@@ -329,7 +310,7 @@ def test_tool_change_is_answered_while_the_worker_is_busy(rig):
         assert not hold.is_set() and not any(m.spindle_speed_rpm == 22000.0 for m in probe.frf)
     finally:
         hold.set()
-    _answer_for(probe, spin_until, 22000.0, "T2")  # the FRF follows
+    answer_for(probe, spin_until, 22000.0, "T2")  # the FRF follows
     assert spin_until(node.idle, 30.0)
     assert probe.depth[-1].tool_id == "T2" and probe.frf[-1].tool_id == "T2"
     assert sum(m.tool_id == "T2" and m.spindle_speed_rpm == 22000.0 for m in probe.depth) == 1  # not repeated
@@ -366,12 +347,12 @@ def test_tool_from_message_library_override_and_custom_geometry():
 def test_speed_change_within_tolerance_reuses_the_last_result(rig):
     node, probe, spin_until, publish_speed, _ = rig
     publish_speed(20000.0)
-    _answer_for(probe, spin_until, 20000.0)
+    answer_for(probe, spin_until, 20000.0)
     assert spin_until(node.idle, 30.0)
     builds = node.pipeline.assembly.stats["spindle_builds"]
     probe.speed.publish(Float64(data=20005.0))  # within the default 10 rpm
     assert spin_until(lambda: node.reused >= 1 and node.idle(), 10.0)
     probe.speed.publish(Float64(data=20050.0))  # beyond it
-    _answer_for(probe, spin_until, 20050.0)
+    answer_for(probe, spin_until, 20050.0)
     assert not any(m.spindle_speed_rpm == 20005.0 for m in probe.depth + probe.frf)
     assert node.pipeline.assembly.stats["spindle_builds"] == builds + 1  # only 20050 was built

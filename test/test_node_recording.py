@@ -12,7 +12,8 @@ from rclpy.parameter import Parameter  # noqa: E402
 from rotor_dynamics_msgs.msg import ToolChange  # noqa: E402
 
 from rotor_dynamics_ros.model import DEFAULT_MODEL_PATH, load_model  # noqa: E402
-from test_node import FAST, _answer_for, rig  # noqa: E402,F401  (rig: the node + probe fixture)
+from node_rig import FAST  # noqa: E402
+from test_node import answer_for, rig  # noqa: E402,F401  (rig: the node + probe fixture)
 
 
 def test_session_recording_services_and_independent_read_back(rig, tmp_path):
@@ -27,9 +28,9 @@ def test_session_recording_services_and_independent_read_back(rig, tmp_path):
 
     node, probe, spin_until, publish_speed, _ = rig
     publish_speed(20000.0)
-    _answer_for(probe, spin_until, 20000.0)
+    answer_for(probe, spin_until, 20000.0)
     probe.tool.publish(ToolChange(tool_id="T2"))
-    _answer_for(probe, spin_until, 20000.0, "T2")
+    answer_for(probe, spin_until, 20000.0, "T2")
     assert spin_until(node.idle, 30.0)
 
     def call(name):
@@ -87,7 +88,7 @@ def test_recorder_errors_are_reported_and_the_node_keeps_answering(rig, tmp_path
         return None
 
     publish_speed(16000.0)
-    _answer_for(probe, spin_until, 16000.0)
+    answer_for(probe, spin_until, 16000.0)
     assert spin_until(lambda: recording_status() is not None and recording_status().level == DiagnosticStatus.ERROR
                       and "not_a_directory" in recording_status().message, 10.0)
     # every message the node received or published meanwhile was offered to the recorder and counted lost

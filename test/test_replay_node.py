@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import importlib.util
 import threading
-import time
 from pathlib import Path
 
 import pytest
@@ -17,6 +16,7 @@ from std_msgs.msg import Float64
 
 from rotor_dynamics_ros.replay import main as replay_main
 from rotor_dynamics_ros.replay import publish
+from node_rig import NodeRig  # noqa: E402
 
 msgs = pytest.importorskip("rotor_dynamics_msgs.msg", reason="rotor_dynamics_msgs is not built")
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
@@ -25,7 +25,6 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability
 
 # --- with the real node ----------------------------------------------------------------------
 
-FAST = {"speed_min_rpm": 10000.0, "speed_max_rpm": 30000.0, "frf_speed_step_rpm": 5000.0, "frequency_step_hz": 2.0}
 LATCHED_QOS = LATCHED
 
 
@@ -62,38 +61,21 @@ def node_session(ros_domain_id, tmp_path_factory):
         pytest.skip("the node's physics (assembly) is not there yet")
     import rclpy
     from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.parameter import Parameter
-
-    from rotor_dynamics_ros.node import RotorDynamicsNode
 
     directory = tmp_path_factory.mktemp("sessions")
     ctx = Context()
     rclpy.init(context=ctx, domain_id=ros_domain_id)
-    params = [Parameter("record_directory", value=str(directory))] + [Parameter(k, value=v) for k, v in FAST.items()]
-    node = RotorDynamicsNode(context=ctx, parameter_overrides=params)
     cnc = Cnc(ctx)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
-    ex.add_node(cnc.node)
-
-    def spin_until(cond, timeout=60.0):
-        end = time.monotonic() + timeout
-        while time.monotonic() < end and not cond():
-            ex.spin_once(timeout_sec=0.02)
-        return cond()
+    rig = NodeRig(ctx, cnc.node, record_directory=str(directory))
+    node = rig.node
 
     def answered(tool_id, speed, republish=None):
-        sent = []
+        # republish: a best-effort speed sample can race discovery, so it is resent each second
+        return rig.spin_until(lambda: any(r.tool_id == tool_id and r.spindle_speed_rpm == speed for r in cnc.recs),
+                              60.0, resend=republish)
 
-        def cond():  # a best-effort speed sample can race discovery: resend it each second
-            if republish is not None and (not sent or time.monotonic() - sent[-1] > 1.0):
-                republish()
-                sent.append(time.monotonic())
-            return any(r.tool_id == tool_id and r.spindle_speed_rpm == speed for r in cnc.recs)
-        return spin_until(cond)
-
-    assert spin_until(lambda: cnc.speed.get_subscription_count() > 0 and cnc.tool.get_subscription_count() > 0)
+    assert rig.spin_until(lambda: cnc.speed.get_subscription_count() > 0 and cnc.tool.get_subscription_count() > 0,
+                          60.0)
     assert answered("T1", 12000.0, lambda: cnc.speed.publish(Float64(data=12000.0)))
     cnc.tool.publish(custom_tool_message(node.model))
     assert answered("long_T1", 12000.0)
@@ -101,9 +83,7 @@ def node_session(ros_domain_id, tmp_path_factory):
     cnc.tool.publish(msgs.ToolChange(tool_id="T2"))
     assert answered("T2", 18000.0)
     path = node._recorder.path
-    ex.shutdown()
-    node.close()
-    node.destroy_node()
+    rig.close()
     yield {"path": path, "recs": list(cnc.recs), "context": ctx}
     rclpy.shutdown(context=ctx)
 
@@ -149,18 +129,9 @@ def test_verify_fails_with_a_readable_diff_after_a_stiffer_bearing(node_session,
 
 
 def test_replay_publish_into_a_live_node_reproduces_the_recorded_outputs(node_session):
-    from rclpy.executors import SingleThreadedExecutor
-    from rclpy.parameter import Parameter
-
-    from rotor_dynamics_ros.node import RotorDynamicsNode
-
     ctx = node_session["context"]
-    params = [Parameter("record_enabled", value=False)] + [Parameter(k, value=v) for k, v in FAST.items()]
-    node = RotorDynamicsNode(context=ctx, namespace="/replayed", parameter_overrides=params)
     cnc = Cnc(ctx, namespace="/replayed", name="observer")
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
-    ex.add_node(cnc.node)
+    rig = NodeRig(ctx, cnc.node, namespace="/replayed", record_enabled=False)
     recorded = {(r.tool_id, r.spindle_speed_rpm): r for r in node_session["recs"]}
     final = node_session["recs"][-1]
     done = {}
@@ -172,19 +143,17 @@ def test_replay_publish_into_a_live_node_reproduces_the_recorded_outputs(node_se
 
     thread = threading.Thread(target=play)
     thread.start()
-    end = time.monotonic() + 90.0
+
+    def finished():
+        last = cnc.recs[-1] if cnc.recs else None
+        return not thread.is_alive() and last is not None and (last.tool_id, last.spindle_speed_rpm) == (
+            final.tool_id, final.spindle_speed_rpm)
+
     try:
-        while time.monotonic() < end:
-            ex.spin_once(timeout_sec=0.02)
-            last = cnc.recs[-1] if cnc.recs else None
-            if not thread.is_alive() and last is not None and (last.tool_id, last.spindle_speed_rpm) == (
-                    final.tool_id, final.spindle_speed_rpm):
-                break
+        rig.spin_until(finished, 90.0)
         thread.join(timeout=30.0)
     finally:
-        ex.shutdown()
-        node.close()
-        node.destroy_node()
+        rig.close()
     assert done["sent"] >= 4  # two speeds (perhaps resent), two tool changes
     assert cnc.recs, "the live node published nothing"
     for rec in cnc.recs:
@@ -207,29 +176,18 @@ def test_verify_uses_the_configuration_in_force_after_a_parameter_change(ros_dom
     import rclpy
     from mcap.reader import make_reader
     from rclpy.context import Context
-    from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
 
-    from rotor_dynamics_ros.node import RotorDynamicsNode
     from rotor_dynamics_ros.replay_verify import verify
 
     ctx = Context()
     rclpy.init(context=ctx, domain_id=ros_domain_id)
-    params = [Parameter("record_directory", value=str(tmp_path))] + [Parameter(k, value=v) for k, v in FAST.items()]
-    node = RotorDynamicsNode(context=ctx, namespace="/cfg", parameter_overrides=params)
     cnc = Cnc(ctx, namespace="/cfg", name="cnc_cfg")
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
-    ex.add_node(cnc.node)
+    rig = NodeRig(ctx, cnc.node, namespace="/cfg", record_directory=str(tmp_path))
+    node = rig.node
 
-    def spin_until(cond, timeout=60.0, resend=None):
-        end, sent = time.monotonic() + timeout, 0.0
-        while time.monotonic() < end and not cond():
-            if resend is not None and time.monotonic() - sent > 1.0:  # best-effort speed vs discovery
-                resend()
-                sent = time.monotonic()
-            ex.spin_once(timeout_sec=0.02)
-        return cond()
+    def spin_until(cond, timeout=60.0, resend=None):  # resend: best-effort speed vs discovery
+        return rig.spin_until(cond, timeout, resend=resend)
 
     def recs(speed):
         return [r for r in cnc.recs if r.tool_id == "T1" and r.spindle_speed_rpm == speed]
@@ -245,9 +203,7 @@ def test_verify_uses_the_configuration_in_force_after_a_parameter_change(ros_dom
         assert not rejected.successful  # a rejected change records nothing
         path = node._recorder.path
     finally:
-        ex.shutdown()
-        node.close()
-        node.destroy_node()
+        rig.close()
         rclpy.shutdown(context=ctx)
     before, after = recs(12000.0)[0], recs(12000.0)[-1]
     assert after.critical_depth_m == pytest.approx(before.critical_depth_m * 625e6 / 800e6, rel=1e-9)
