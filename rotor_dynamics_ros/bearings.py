@@ -92,6 +92,17 @@ def modify_t(alpha: np.ndarray, idx, D: np.ndarray) -> np.ndarray:
     """structural_modification in frequency-last layout: alpha (m, m, n), D (k, k, n)."""
     idx = list(idx)
     k, n = len(idx), alpha.shape[-1]
+    if k == 2 and alpha.shape[0] == 4:  # a translational bearing on a station: 2×2 closed form
+        from .coupling import modify2_t
+
+        return modify2_t(alpha, idx, D)
+    return modify_general_t(alpha, idx, D)
+
+
+def modify_general_t(alpha: np.ndarray, idx, D: np.ndarray) -> np.ndarray:
+    """modify_t by the general batched LU (any m, k)."""
+    idx = list(idx)
+    k, n = len(idx), alpha.shape[-1]
     a_bb = alpha[np.ix_(idx, idx)]
     X = bt.solve(bt.eye(k, n) + bt.mm(D, a_bb), bt.mm(D, alpha[idx]))
     return alpha - bt.mm(alpha[:, idx], X)

@@ -19,7 +19,7 @@ from . import batched as bt
 
 __all__ = ["couple_rigid", "couple_flexible", "tip_receptance", "joint_dynamic_stiffness",
            "tip_t", "joint_compliance_t", "tip_whirl_t", "couple_family_t", "to_family_t",
-           "station_from_family", "from_family_t", "family_transform", "whirl_blocks_full", "WHIRL_T", "WHIRL_T_INV", "PLANAR_T"]
+           "station_from_family", "from_family_t", "family_transform", "modify2_t", "whirl_blocks_full", "WHIRL_T", "WHIRL_T_INV", "PLANAR_T"]
 
 
 def _blocks(M: np.ndarray, name: str):
@@ -394,6 +394,40 @@ def couple_family_t(A: np.ndarray, B: np.ndarray, Cd=None) -> np.ndarray:
         out[:2, 2:, bad] = bt.mm(A[:2, 2:][:, :, bad], Y[:, 2:])
         out[2:, :2, bad] = bt.mm(B[2:, :2][:, :, bad], Y[:, :2])
         out[2:, 2:, bad] = B[2:, 2:][:, :, bad] - bt.mm(B[2:, :2][:, :, bad], Y[:, 2:])
+    return out
+
+
+def modify2_t(R: np.ndarray, idx, D: np.ndarray) -> np.ndarray:
+    """Structural modification (eqs. 75–77) of a (4, 4, n) receptance by a dynamic stiffness
+    D (2, 2, n) on the two DOFs idx: R − R[:, b] (I + D R[b, b])⁻¹ D R[b, :], by closed-form 2×2
+    algebra (near-singular frequencies: ``bearings.modify_t``'s general path)."""
+    n = R.shape[-1]
+    bad = np.zeros(n, dtype=bool)
+    ws = _arena(n)
+    i0, i1 = idx
+    a_bb = [[R[i0, i0], R[i0, i1]], [R[i1, i0], R[i1, i1]]]
+    Dl = _blk(D, 0, 0)
+    M = _mm2(Dl, a_bb, ws)
+    M[0][0] += 1.0
+    M[1][1] += 1.0
+    Mi = _inv2(M, bad, ws)
+    ws.give(M)
+    Y = _mm2(Mi, Dl, ws)
+    ws.give(Mi)
+    Rb = [[R[i0, 0], R[i0, 1], R[i0, 2], R[i0, 3]], [R[i1, 0], R[i1, 1], R[i1, 2], R[i1, 3]]]
+    X = [_mm2(Y, [[Rb[0][c], Rb[0][c + 1]], [Rb[1][c], Rb[1][c + 1]]], ws) for c in (0, 2)]
+    ws.give(Y)
+    out = np.empty((4, 4, n), dtype=complex)
+    for r in (0, 2):
+        Rc = [[R[r, i0], R[r, i1]], [R[r + 1, i0], R[r + 1, i1]]]
+        for k, c in enumerate((0, 2)):
+            t = _mm2(Rc, X[k], ws)
+            _put(out, r, c, t, base=_blk(R, r, c))
+            ws.give(t)
+    if np.any(bad):
+        from .bearings import modify_general_t
+
+        out[:, :, bad] = modify_general_t(R[:, :, bad], list(idx), D[:, :, bad])
     return out
 
 
