@@ -78,3 +78,14 @@ def test_bad_input_names_the_field():
         structural_modification(np.zeros((8, 8)), [1], np.zeros((1, 1)))
     with pytest.raises(ValueError, match="speed_rpm"):
         bearing_dynamic_stiffness(Bearing(name="b", position=0.0, kx=1.0, ky=1.0), [1.0], float("nan"))
+
+
+def test_two_dof_modification_equals_full_modification():
+    """The closed-form 2×2 path (a translational bearing on a 4-DOF station receptance, with
+    cross terms) against eq. 74 with the full 4×4 modification matrix."""
+    R = segment_receptance(Segment(0.2, 0.05), STEEL, F, 20000.0)[:, 4:, 4:]
+    b = Bearing(name="b", position=0.0, kx=5.5e7, ky=7.5e7, cx=10.0, cy=10.0, kxy=1e6, kyx=-2e6)
+    D = bearing_dynamic_stiffness(b, F, 20000.0)
+    full = np.linalg.solve(np.eye(4)[None] + R @ D, R)
+    part = structural_modification(R, [0, 2], D[:, [0, 2]][:, :, [0, 2]])
+    np.testing.assert_allclose(part, full, rtol=1e-8, atol=1e-12 * np.abs(full).max())
