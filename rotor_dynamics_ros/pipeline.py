@@ -25,7 +25,6 @@ new speed -> recommendation <= 0.5 s; measured in bench/bench_node.py):
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 from collections import OrderedDict
 from dataclasses import dataclass, field
@@ -37,7 +36,7 @@ from rotor_dynamics_ros.assembly import Assembly
 from rotor_dynamics_ros.recommend import Recommendation, recommend, speed_dependent_boundary
 from rotor_dynamics_ros.stability_grid import refine_for_lobes
 from rotor_dynamics_ros.settings import (  # noqa: F401  (re-exported: the node and replay import them from here)
-    _RANGES, MAX_FREQUENCY_POINTS, MAX_SPEED_RPM, METHODS, MILLING, Settings, check_speed,
+    _RANGES, MAX_FREQUENCY_POINTS, MAX_SPEED_RPM, METHODS, MILLING, RANGES, Settings, check_speed,
 )
 
 # Below this speed the recommendation uses the absolute stability limit (see Pipeline.recommendation).
@@ -216,40 +215,16 @@ class Pipeline:
         critical depth: the boundary linearly interpolated between its two grid points around `speed`
         (grid spacing (max - min)/(boundary_points - 1)), or the smaller of the two where they differ
         by more than JUMP (a lobe ends within the step: interpolating across it would be optimistic);
-        chatter frequency and lobe of the nearer point.
+        chatter frequency and lobe of the nearer point (recommend.recommend with jump=JUMP).
         The boundary's own speed interpolation between FRF nodes is within 3 % of the FRF computed at the
         exact speed on the default model (recommend.interpolation_error; test_pipeline.py checks it).
         Best speed: as recommend.recommend (deepest usable cut; near ties within 2 % go to the speed
         nearest the current one).
         """
         s = self.settings
-        grid, depth = boundary.speed_rpm, boundary.depth_limit_m
-        j = int(np.clip(np.searchsorted(grid, speed, side="right") - 1, 0, grid.size - 2))
-        w = (speed - grid[j]) / (grid[j + 1] - grid[j])
-        lo, hi = sorted((float(depth[j]), float(depth[j + 1])))
-        critical = float((1.0 - w) * depth[j] + w * depth[j + 1]) if hi <= lo * (1 + JUMP) else lo
-        near = j if w < 0.5 else j + 1
-        flute = tool.flute_length
-
-        def usable(d):
-            d = np.asarray(d, dtype=float) * s.safety_factor
-            return d if flute is None else np.minimum(d, flute)
-
-        speeds = np.append(grid, speed)
-        crit = np.append(depth, critical)
-        use = usable(crit)
-        top = float(np.max(use))
-        cand = np.flatnonzero(use >= top * (1 - BEST_SPEED_TIE) if math.isfinite(top) else use == top)
-        pick = cand[np.argmin(np.abs(speeds[cand] - speed))]
-        return Recommendation(
-            spindle_speed_rpm=speed, critical_depth_m=critical, recommended_depth_m=float(usable(critical)),
-            safety_factor=float(s.safety_factor), chatter_frequency_hz=float(boundary.chatter_frequency_hz[near]),
-            lobe_index=int(boundary.lobe[near]), best_speed_rpm=float(speeds[pick]),
-            best_speed_depth_m=float(use[pick]), best_speed_critical_depth_m=float(crit[pick]),
-            speed_min_rpm=float(s.speed_min_rpm), speed_max_rpm=float(s.speed_max_rpm),
-            feed_angle_deg=float(s.feed_angle_deg),
-            depth_capped_by_flute_length=bool(flute is not None and critical * s.safety_factor > flute),
-            flute_length_m=None if flute is None else float(flute))
+        return recommend(boundary, speed, speed_min_rpm=s.speed_min_rpm, speed_max_rpm=s.speed_max_rpm,
+                         safety_factor=s.safety_factor, flute_length=tool.flute_length,
+                         tie_tolerance=BEST_SPEED_TIE, jump=JUMP)
 
     def recommendation(self, frf, boundary, cutting, tool) -> Recommendation:
         """The recommendation at frf.speed_rpm from the ZOA lobes of that very FRF, refined for the lobes

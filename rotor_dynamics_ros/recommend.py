@@ -307,14 +307,17 @@ def _usable(depth, safety_factor, flute_length):
 def recommend(source, speed_rpm: float, *, speed_min_rpm: float | None = None,
               speed_max_rpm: float | None = None, speed_step_rpm: float | None = None,
               safety_factor: float = 0.8, flute_length: float | None = None,
-              boundary: Boundary | None = None, tie_tolerance: float = 0.02) -> Recommendation:
+              boundary: Boundary | None = None, tie_tolerance: float = 0.02,
+              jump: float | None = None) -> Recommendation:
     """Critical and recommended depth at speed_rpm, and the best speed in the range.
 
     source: one of
       - Lobes (from the FRF at speed_rpm): critical depth evaluated exactly at speed_rpm;
       - SpeedDependentBoundary: critical depth by its node interpolation at speed_rpm (exact for it);
         its boundary is the search boundary;
-      - Boundary: critical depth linearly interpolated on its grid (put speed_rpm on the grid).
+      - Boundary: critical depth linearly interpolated on its grid (put speed_rpm on the grid); with
+        `jump`, the smaller of the two grid points around speed_rpm where they differ by more than jump
+        (relative): a lobe ends inside the step and interpolating across it would be optimistic.
     boundary: a precomputed search boundary; with it (or a SpeedDependentBoundary) the call costs one
     or two single-speed evaluations. Otherwise the boundary of the Lobes is computed on
     [speed_min_rpm, speed_max_rpm] (default ±50 % of speed_rpm) with speed_step_rpm (default 1/500 of it).
@@ -339,9 +342,14 @@ def recommend(source, speed_rpm: float, *, speed_min_rpm: float | None = None,
         order = np.argsort(source.speed_rpm)
         sp, dp = source.speed_rpm[order], source.depth_limit_m[order]
         i = int(np.argmin(np.abs(sp - speed_rpm)))
-        here = Boundary(np.array([float(speed_rpm)]), np.array([np.interp(speed_rpm, sp, dp)]),
-                        source.chatter_frequency_hz[order][i:i + 1], source.lobe[order][i:i + 1],
-                        source.cutting)
+        critical = np.interp(speed_rpm, sp, dp)
+        if jump is not None and sp.size > 1:
+            j = int(np.clip(np.searchsorted(sp, speed_rpm, side="right") - 1, 0, sp.size - 2))
+            w = (speed_rpm - sp[j]) / (sp[j + 1] - sp[j])
+            critical = min(dp[j], dp[j + 1]) if _disagree(dp[j], dp[j + 1], jump) else (1 - w) * dp[j] + w * dp[j + 1]
+            i = j if w < 0.5 else j + 1
+        here = Boundary(np.array([float(speed_rpm)]), np.array([critical]),
+                        source.chatter_frequency_hz[order][i:i + 1], source.lobe[order][i:i + 1], source.cutting)
         boundary = source if boundary is None else boundary
     else:
         raise ValueError(f"source: must be Lobes, Boundary or SpeedDependentBoundary, got {type(source).__name__}")

@@ -19,8 +19,9 @@ MILLING = ("down", "up")
 MAX_SPEED_RPM = 200_000.0
 MAX_FREQUENCY_POINTS = 200_001
 
-# field -> (low, high, low_inclusive, high_inclusive) for the float/int settings.
-_RANGES = {
+# field -> (low, high, low_inclusive, high_inclusive) for the float/int settings (the node's
+# parameter descriptors show the same ranges).
+RANGES = {
     "frequency_max_hz": (10.0, 50_000.0, True, True),
     "frequency_step_hz": (0.01, 100.0, True, True),
     "speed_tolerance_rpm": (0.0, 10_000.0, True, True),
@@ -37,6 +38,7 @@ _RANGES = {
     "lobe_tol": (0.0, 1.0, True, True),
 }
 
+_RANGES = RANGES  # the old name: ros_node.py still imports it (via pipeline.py)
 
 def _range_text(low, high, low_inc, high_inc) -> str:
     return f"{'[' if low_inc else '('}{low:g}, {high:g}{']' if high_inc else ')'}"
@@ -70,7 +72,7 @@ class Settings:
     lobe_tol: float = 0.05
 
     def __post_init__(self):
-        for name, (low, high, low_inc, high_inc) in _RANGES.items():
+        for name, (low, high, low_inc, high_inc) in RANGES.items():
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
                 raise ValueError(f"{name}: must be a number, got {value!r}")

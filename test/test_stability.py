@@ -274,6 +274,15 @@ def test_recommendation_rules_on_a_hand_made_boundary():
         recommend(b, float("nan"))
 
 
+def test_recommend_with_jump_takes_the_smaller_side_of_a_lobe_end():
+    # 1 mm at 10 and 11 krpm, 3 mm at 12 krpm (a lobe ends inside 11-12 krpm), 3.2 mm at 13 krpm
+    b = hand_boundary([10000, 11000, 12000, 13000], [1e-3, 1e-3, 3e-3, 3.2e-3])
+    assert recommend(b, 11750.0).critical_depth_m == pytest.approx(2.5e-3)  # plain interpolation
+    assert recommend(b, 11750.0, jump=0.1).critical_depth_m == pytest.approx(1e-3)  # 3 > 1.1 x 1: the smaller
+    # 3.2 vs 3 mm differ by under 10 %: interpolated as before
+    assert recommend(b, 12500.0, jump=0.1).critical_depth_m == pytest.approx(3.1e-3)
+    assert recommend(b, 11000.0, jump=0.1).critical_depth_m == pytest.approx(1e-3)
+
 def test_recommend_from_lobes_evaluates_the_speed_exactly():
     # N = 4 slotting, single mode: at the lobe-bottom speeds the critical depth is the closed-form minimum
     G = single()
