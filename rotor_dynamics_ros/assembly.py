@@ -22,6 +22,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from .checks import check_frequency_hz, check_speed_rpm
 from . import batched as bt
 from .bearings import bearing_static_stiffness, bearing_whirl_stiffness_t, modify_t
 from .coupling import (couple_family_t, from_family_t, joint_compliance_t, station_from_family,
@@ -45,26 +46,6 @@ class ToolTipFrf:
     speed_rpm: float
     tool_id: str
     method: str
-
-
-def _frequency(frequency_hz) -> np.ndarray:
-    f = np.array(frequency_hz, dtype=float, copy=True)
-    if f.ndim != 1 or f.size == 0:
-        raise ValueError(f"frequency_hz: must be a non-empty 1-D array, got shape {f.shape}")
-    if not np.all(np.isfinite(f)) or np.any(f < 0):
-        raise ValueError("frequency_hz: must hold finite frequencies >= 0 Hz")
-    f.setflags(write=False)
-    return f
-
-
-def _speed(speed_rpm) -> float:
-    try:
-        s = float(speed_rpm)
-    except (TypeError, ValueError):
-        raise ValueError(f"speed_rpm: must be a finite number, got {speed_rpm!r}") from None
-    if not math.isfinite(s):
-        raise ValueError(f"speed_rpm: must be a finite number, got {speed_rpm!r}")
-    return s
 
 
 def _nbytes(blocks) -> int:
@@ -192,8 +173,8 @@ class Assembly:
     def holder_receptance(self, speed_rpm, frequency_hz, method: str = "analytical") -> np.ndarray:
         """(n, 4, 4) direct receptance of spindle + bearings + holder at the holder's free end
         (the spindle nose if there is no holder), cached. Read-only array."""
-        f = _frequency(frequency_hz)
-        s = _speed(speed_rpm)
+        f = check_frequency_hz(frequency_hz)
+        s = check_speed_rpm(speed_rpm)
         R = station_from_family(self._base(s, f, self._method(method)), np.sign(s))
         R.setflags(write=False)
         return R
@@ -307,8 +288,8 @@ class Assembly:
         """Tool-tip FRF of ``tool`` (an id in the model or a ``model.Tool``) at speed_rpm (rev/min)
         on frequency_hz (n,) Hz, by ``method`` ("analytical" or "exact")."""
         tool = self._tool(tool)
-        speed = _speed(speed_rpm)
-        f = _frequency(frequency_hz)
+        speed = check_speed_rpm(speed_rpm)
+        f = check_frequency_hz(frequency_hz)
         method = self._method(method)
         base = self._base(speed, f, method)
         R = np.empty((4, 4, f.size), dtype=complex)

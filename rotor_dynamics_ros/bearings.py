@@ -13,28 +13,18 @@ computed in partitioned form so that only the bearing DOFs are inverted (eqs. 75
 """
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
+from .checks import check_speed_rpm
 from . import batched as bt
 
 __all__ = ["bearing_dynamic_stiffness", "bearing_static_stiffness", "structural_modification",
            "bearing_dynamic_stiffness_t", "bearing_whirl_stiffness_t", "modify_t"]
 
 
-def _speed(speed_rpm) -> float:
-    try:
-        s = float(speed_rpm)
-    except (TypeError, ValueError):
-        raise ValueError(f"speed_rpm: must be a finite number, got {speed_rpm!r}") from None
-    if not math.isfinite(s):
-        raise ValueError(f"speed_rpm: must be a finite number, got {speed_rpm!r}")
-    return s
-
-
 def _kc(bearing, speed_rpm):
-    s = _speed(speed_rpm)
+    s = check_speed_rpm(speed_rpm)
     if hasattr(bearing, "stiffness_at"):
         kx, ky = bearing.stiffness_at(abs(s))
     else:
@@ -74,7 +64,7 @@ def bearing_whirl_stiffness_t(bearings, frequency_hz, speed_rpm):
     forward and backward whirl families; a symmetric one does not."""
     from .coupling import family_transform
 
-    T, Ti = family_transform(float(np.sign(_speed(speed_rpm))))
+    T, Ti = family_transform(float(np.sign(check_speed_rpm(speed_rpm))))
     w = 2.0 * np.pi * np.asarray(frequency_hz, dtype=float)
     k, c = np.zeros((4, 4)), np.zeros((4, 4))
     for b in bearings:
@@ -91,7 +81,7 @@ def bearing_whirl_stiffness_t(bearings, frequency_hz, speed_rpm):
 def modify_t(alpha: np.ndarray, idx, D: np.ndarray) -> np.ndarray:
     """structural_modification in frequency-last layout: alpha (m, m, n), D (k, k, n)."""
     idx = list(idx)
-    k, n = len(idx), alpha.shape[-1]
+    k = len(idx)
     if k == 2 and alpha.shape[0] == 4:  # a translational bearing on a station: 2×2 closed form
         from .coupling import modify2_t
 

@@ -5,7 +5,6 @@ into a one-line message with exit status 2 by cli.py.
 """
 from __future__ import annotations
 
-import argparse
 import math
 import time
 

@@ -26,7 +26,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import LinAlgError, solve_banded
 
-from .model import Bearing, Joint, Material, Model, Segment, Tool
+from .checks import check_speed_rpm
+from .model import Bearing, Material, Model, Segment
 
 from .assembly import ToolTipFrf
 
@@ -279,7 +280,7 @@ def fem_tool_tip_frf(model: Model, tool, speed_rpm: float, frequency_hz,
     f = np.asarray(frequency_hz, float)
     if f.ndim != 1 or f.size == 0 or not np.all(np.isfinite(f)) or np.any(f < 0):
         raise ValueError("frequency_hz: must be a non-empty 1-D array of finite frequencies >= 0 Hz")
-    _check_speed(speed_rpm)
+    check_speed_rpm(speed_rpm)
     system = model_fem_system(model, tool, speed_rpm, max_element_length)
     tip = system.n_dof - NDOF
     R = system.receptance(f, np.arange(tip, tip + NDOF))
@@ -295,13 +296,8 @@ def fem_segment_receptance(segment: Segment, material: Material | None, frequenc
         material = segment.material
     if material is None:
         raise ValueError("material: the segment has none; pass one")
-    _check_speed(speed_rpm)
+    check_speed_rpm(speed_rpm)
     system = fem_system([(segment, material)], speed_rpm=speed_rpm, n_elements=int(n_elements))
     end2 = system.n_dof - NDOF
     dofs = np.r_[0:NDOF, end2:end2 + NDOF]
     return system.receptance(np.asarray(frequency_hz, float), dofs)
-
-
-def _check_speed(speed_rpm) -> None:
-    if not isinstance(speed_rpm, (int, float, np.floating, np.integer)) or not math.isfinite(speed_rpm):
-        raise ValueError(f"speed_rpm: must be a finite number, got {speed_rpm!r}")

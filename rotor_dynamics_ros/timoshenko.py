@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .checks import check_frequency_hz, check_speed_rpm
 from .batched import from_t, to_t
 
 
@@ -100,25 +101,6 @@ def planar_static_stiffness(sec: Section) -> np.ndarray:
                          [6 * L, (4 + phi) * L * L, -6 * L, (2 - phi) * L * L],
                          [-12, -6 * L, 12, -6 * L],
                          [6 * L, (2 - phi) * L * L, -6 * L, (4 + phi) * L * L]])
-
-
-def _check_frequency(frequency_hz) -> np.ndarray:
-    f = np.asarray(frequency_hz, dtype=float)
-    if f.ndim != 1 or f.size == 0:
-        raise ValueError(f"frequency_hz: must be a non-empty 1-D array, got shape {f.shape}")
-    if not np.all(np.isfinite(f)) or np.any(f < 0):
-        raise ValueError("frequency_hz: must hold finite frequencies >= 0 Hz")
-    return f
-
-
-def _check_speed(speed_rpm) -> float:
-    try:
-        s = float(speed_rpm)
-    except (TypeError, ValueError):
-        raise ValueError(f"speed_rpm: must be a finite number, got {speed_rpm!r}") from None
-    if not math.isfinite(s):
-        raise ValueError(f"speed_rpm: must be a finite number, got {speed_rpm!r}")
-    return s
 
 
 def station_t(Rxx: np.ndarray, Rxy: np.ndarray) -> np.ndarray:
@@ -219,8 +201,8 @@ def segment_receptance(segment, material, frequency_hz, speed_rpm, method: str =
     [end1(ux, θy, uy, θx), end2(ux, θy, uy, θx)], end1 at the lower z, q = α f. A free–free segment
     has rigid-body poles at 0 Hz: rows at f = 0 are NaN (the assembly treats f = 0 statically).
     """
-    f = _check_frequency(frequency_hz)
-    speed = _check_speed(speed_rpm)
+    f = check_frequency_hz(frequency_hz)
+    speed = check_speed_rpm(speed_rpm)
     sec = section_of(segment, material)
     if method not in ("analytical", "exact"):
         raise ValueError(f"method: must be 'analytical' or 'exact', got {method!r}")
@@ -304,7 +286,7 @@ def natural_frequencies(segment, material, speed_rpm, n_modes: int = 4):
     from . import timoshenko_modes as _modes
 
     sec = section_of(segment, material)
-    Omega = abs(_check_speed(speed_rpm)) * RPM_TO_RAD_S
+    Omega = abs(check_speed_rpm(speed_rpm)) * RPM_TO_RAD_S
     fw = _modes.family_modes(sec, +Omega, int(n_modes), None)
     bw = _modes.family_modes(sec, -Omega, int(n_modes), None)
     # the family with J = ρI(ω² − 2|Ω|ω) whirls with the spin, whichever its sign

@@ -11,7 +11,7 @@ from functools import lru_cache
 import numpy as np
 
 from .timoshenko import Section
-from .timoshenko_modes import (FamilyModes, _first_elastic_estimate, _rigid_rotation, cutoff,
+from .timoshenko_modes import (_first_elastic_estimate, _rigid_rotation, cutoff,
                                damped_modes, family_modes, prefetch_families)
 
 __all__ = ["modal_whirl", "modal_blocks", "modal_station", "tail_coefficients"]
