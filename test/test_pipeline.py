@@ -182,10 +182,16 @@ def test_caches_never_change_the_numbers(pipe, model):
     again = pipe.compute(24000.0, "T2")
     cold = Pipeline(model, QUICK).compute(24000.0, "T2")
     assert again.timings["result_cached"] == 1.0
+    assert again.recommendation == warm.recommendation  # the result cache: the very same numbers
+    # A cold Pipeline shares the core's module-level caches, whose contents depend on what ran before
+    # (after the node tests: FRF and depths 1e-14 apart, lobe boundary up to 2e-11: rounding, amplified
+    # by the lightly damped bearing modes); 1e-9 is replay verify's tolerance, far above rounding.
     for other in (again, cold):
-        assert other.recommendation == warm.recommendation
-        np.testing.assert_array_equal(other.frf.H, warm.frf.H)
-        np.testing.assert_array_equal(other.lobes.depth_limit_m, warm.lobes.depth_limit_m)
+        for k, v in warm.recommendation.as_dict().items():
+            got = getattr(other.recommendation, k)
+            assert got == (pytest.approx(v, rel=1e-9, abs=0) if isinstance(v, float) else v), k
+        np.testing.assert_allclose(other.frf.H, warm.frf.H, rtol=1e-9, atol=0)
+        np.testing.assert_allclose(other.lobes.depth_limit_m, warm.lobes.depth_limit_m, rtol=1e-9, atol=0)
 
 
 def test_bad_tools_are_refused_naming_the_problem(pipe):

@@ -240,4 +240,10 @@ def test_replay_executable_publishes_to_another_process(tmp_path, ros_context):
     assert proc.returncode == 0, err
     assert f"replay: published 22 messages from {path}" in out
     assert "replay" in err and "22/22 messages" in err  # the progress line's final state
-    assert listener.speeds == SPEEDS and [t.tool_id for t in listener.tools] == ["T1", "T2"]
+    # The speeds were recorded best effort and are replayed so: between two processes on a loaded
+    # machine a sample can be dropped, so they must arrive in order with at most two lost; the tool
+    # changes are reliable and must all arrive.
+    it = iter(SPEEDS)
+    assert all(v in it for v in listener.speeds), listener.speeds  # an in-order subsequence
+    assert len(listener.speeds) >= len(SPEEDS) - 2, listener.speeds
+    assert [t.tool_id for t in listener.tools] == ["T1", "T2"]
