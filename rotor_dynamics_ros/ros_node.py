@@ -26,7 +26,7 @@ from rotor_dynamics_ros.inbox import LatestInbox  # noqa: F401  (node.LatestInbo
 from rotor_dynamics_ros.model import DEFAULT_MODEL_PATH, load_model
 from rotor_dynamics_ros.node_diagnostics import DiagnosticsHost
 from rotor_dynamics_ros.node_recording import RecordingHost
-from rotor_dynamics_ros.pipeline import _RANGES, METHODS, MILLING, Pipeline, Settings, check_speed
+from rotor_dynamics_ros.pipeline import METHODS, MILLING, RANGES, Pipeline, Settings, check_speed
 from rotor_dynamics_ros.recording import default_record_directory
 
 SPEED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.BEST_EFFORT,
@@ -114,8 +114,8 @@ class RotorDynamicsNode(RecordingHost, DiagnosticsHost, Node):
         for f in dataclasses.fields(Settings):
             value = getattr(defaults, f.name)
             d = ParameterDescriptor(description=f"{f.name} [{_UNITS.get(f.name, '')}]")
-            if f.name in _RANGES:
-                low, high = _RANGES[f.name][:2]
+            if f.name in RANGES:
+                low, high = RANGES[f.name][:2]
                 if isinstance(value, int):
                     d.integer_range = [IntegerRange(from_value=int(low), to_value=int(high), step=1)]
                 else:

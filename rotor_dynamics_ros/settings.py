@@ -38,7 +38,6 @@ RANGES = {
     "lobe_tol": (0.0, 1.0, True, True),
 }
 
-_RANGES = RANGES  # the old name: ros_node.py still imports it (via pipeline.py)
 
 def _range_text(low, high, low_inc, high_inc) -> str:
     return f"{'[' if low_inc else '('}{low:g}, {high:g}{']' if high_inc else ')'}"

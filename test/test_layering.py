@@ -6,6 +6,7 @@ exist yet are skipped.
 """
 from __future__ import annotations
 
+import ast
 import json
 import re
 import subprocess
@@ -17,9 +18,19 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE_DIR = ROOT / "rotor_dynamics_ros"
 
-# docs/design.md: "Core (ROS-free ...)" plus pipeline.py ("Node pipeline (pipeline.py, core)").
-CORE_MODULES = ("model", "timoshenko", "coupling", "bearings", "assembly", "fem", "modes", "stability",
-                "frf_io", "pipeline")
+DESIGN = (ROOT / "docs" / "design.md").read_text(encoding="utf-8")
+
+
+def _layer(title: str) -> tuple[str, ...]:
+    """Module names listed in design.md's "Layers and imports" bullet that starts with **title**."""
+    start = DESIGN.index(f"- **{title}**")
+    end = DESIGN.find("\n- ", start + 1)
+    return tuple(re.findall(r"`(\w+)\.py`", DESIGN[start:end]))
+
+
+CORE_MODULES = _layer("Core")
+ADAPTER_MODULES = _layer("Adapters")
+ENTRY_MODULES = _layer("Entry points")
 FORBIDDEN = ("rclpy", "rotor_dynamics_msgs")
 
 _PROBE = r"""
@@ -51,16 +62,54 @@ def _ros_modules_loaded_by(module: str) -> list[str]:
     return result["loaded"]
 
 
-def test_core_list_matches_design_doc():
-    text = (ROOT / "docs" / "design.md").read_text(encoding="utf-8")
-    core_line = next(line for line in text.splitlines() if line.lstrip("- ").startswith("**Core**"))
-    # The Core bullet may wrap; take it up to the next bullet.
-    start = text.index(core_line)
-    end = text.find("\n- ", start + 1)
-    listed = set(re.findall(r"`(\w+)\.py`", text[start:end]))
-    assert listed, "no core modules found in docs/design.md"
-    assert listed <= set(CORE_MODULES), f"design.md lists core modules this test misses: {listed - set(CORE_MODULES)}"
-    assert "pipeline.py, core" in text
+def _package_imports(path: Path) -> set[str]:
+    """Names of the package's own modules that `path` imports (relative or absolute, at any depth)."""
+    tree = ast.parse(path.read_text(encoding="utf-8"))
+    found = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.ImportFrom):
+            if node.level == 1 and node.module:
+                found.add(node.module.split(".")[0])
+            elif node.level == 1:
+                found.update(alias.name for alias in node.names)
+            elif node.module and node.module.startswith("rotor_dynamics_ros."):
+                found.add(node.module.split(".")[1])
+            elif node.module == "rotor_dynamics_ros":
+                found.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.Import):
+            for alias in node.names:
+                if alias.name.startswith("rotor_dynamics_ros."):
+                    found.add(alias.name.split(".")[1])
+    return found - {"__init__"}
+
+
+def test_every_module_is_in_exactly_one_layer():
+    assert CORE_MODULES and ADAPTER_MODULES and ENTRY_MODULES
+    listed = CORE_MODULES + ADAPTER_MODULES + ENTRY_MODULES
+    assert len(listed) == len(set(listed)), "a module is listed in two layers of docs/design.md"
+    present = {p.stem for p in PACKAGE_DIR.glob("*.py")} - {"__init__"}
+    assert present - set(listed) == set(), "modules missing from docs/design.md's layers"
+    assert set(listed) - present == set(), "docs/design.md lists modules that do not exist"
+
+
+@pytest.mark.parametrize("name", CORE_MODULES)
+def test_core_imports_only_core(name):
+    imported = _package_imports(PACKAGE_DIR / f"{name}.py")
+    assert imported <= set(CORE_MODULES), f"core module {name} imports {sorted(imported - set(CORE_MODULES))}"
+
+
+@pytest.mark.parametrize("name", ADAPTER_MODULES)
+def test_adapters_import_no_entry_point(name):
+    imported = _package_imports(PACKAGE_DIR / f"{name}.py")
+    assert not imported & set(ENTRY_MODULES), f"adapter {name} imports entry points {sorted(imported & set(ENTRY_MODULES))}"
+
+
+def test_import_scanner_sees_both_import_forms(tmp_path):
+    # Positive control for the static check.
+    probe = tmp_path / "probe.py"
+    probe.write_text("from .assembly import X\nfrom . import node\nimport rotor_dynamics_ros.demo\n"
+                     "from rotor_dynamics_ros.replay import main\n")
+    assert _package_imports(probe) == {"assembly", "node", "demo", "replay"}
 
 
 def test_probe_detects_rclpy():
