@@ -69,8 +69,8 @@ def _common(p, speed_range_required: bool = True) -> None:
                    help="model FRF: base frequency step, Hz (default 2), refined where lobes jump")
     p.add_argument("--lobe-tol", type=float, default=0.05,
                    help="model FRF: refine until consecutive lobe points differ < this (default 0.05)")
-    p.add_argument("--method", choices=("analytical", "exact", "fem"), default="exact",
-                   help="model FRF method (default exact: same FRF as analytical within 2e-4, 4x faster here)")
+    p.add_argument("--method", choices=("analytical", "exact", "fem"), default="analytical",
+                   help="model FRF method (default analytical, the paper's; exact agrees within 1e-3)")
     p.add_argument("--frf-speed-step", type=float, default=CLI_FRF_SPEED_STEP_RPM,
                    help=f"model input: FRF speed-node spacing, rpm (default {CLI_FRF_SPEED_STEP_RPM:g})")
     p.add_argument("--rtol", type=float, default=None,
