@@ -140,8 +140,6 @@ def _grid(step: float, fmax: float) -> np.ndarray:
     return step * np.arange(1, n + 1, dtype=float)
 
 
-
-
 def check_speed(speed_rpm) -> float:
     """The speed as a float in rev/min, or ValueError naming `spindle_speed` and what is wrong."""
     try:
