@@ -196,7 +196,9 @@ class Assembly:
         self._stats["cache_misses"] += 1
         R = np.empty((4, 4, f.size), dtype=complex)  # frequency-last, see batched.py
         pos = f > 0
-        if np.any(pos):
+        if f.size > 1 and not pos[0] and np.all(pos[1:]):  # the usual grid from 0 Hz: a slice, not a mask
+            R[:, :, 1:] = self._build_dynamic(speed, f[1:], method)
+        elif np.any(pos):
             R[:, :, pos] = self._build_dynamic(speed, f[pos], method)
         if not np.all(pos):
             R[:, :, ~pos] = to_family_t(self._build_static(speed)[:, :, None], np.sign(speed))
@@ -295,9 +297,11 @@ class Assembly:
         R = np.empty((4, 4, f.size), dtype=complex)
         pos = f > 0
         if np.all(pos):
-            R = self._couple_tool(base, tool, f, speed, method)
+            R = self._couple_tool(base, tool, f, speed, method, out=R)
         else:
-            if np.any(pos):
+            if f.size > 1 and not pos[0] and np.all(pos[1:]):  # the usual grid from 0 Hz: views, no copies
+                self._couple_tool(base[:, :, 1:], tool, f[1:], speed, method, out=R[:, :, 1:])
+            elif np.any(pos):
                 R[:, :, pos] = self._couple_tool(base[:, :, pos], tool, f[pos], speed, method)
             static_base = from_family_t(base[:, :, [np.argmin(f)]], np.sign(speed))[:, :, 0]
             R[:, :, ~pos] = to_family_t(self._static_tool(static_base, tool)[:, :, None], np.sign(speed))
@@ -319,13 +323,13 @@ class Assembly:
         self._remember(key, B)
         return B
 
-    def _couple_tool(self, base, tool, f, speed, method):
+    def _couple_tool(self, base, tool, f, speed, method, out=None):
         """The tool's segments are first chained into one two-end receptance per whirl family
         (2×2 algebra, cached per tool geometry and speed), then coupled to the cached base once."""
         grid = self._grid_key(f)
         Cf, Cb = self._tool_chain(tool, f, grid, speed, method)
         Cj = None if tool.joint is None else joint_compliance_t(tool.joint, f)
-        return tip_whirl_t(base, Cf, Cb, Cj)
+        return tip_whirl_t(base, Cf, Cb, Cj, out=out)
 
     def _tool_chain(self, tool, f, grid, speed, method):
         secs = tuple(section_of(seg, self._material(seg)) for seg in tool.segments)
