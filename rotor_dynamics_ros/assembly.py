@@ -343,8 +343,8 @@ class Assembly:
         Cf, Cb = blocks[0]
         same = Cf is Cb
         for Hf, Hb in blocks[1:]:
-            Cf = couple_family_t(Cf, Hf)
-            Cb = Cf if same else couple_family_t(Cb, Hb)
+            Cf = couple_family_t(Cf, Hf, symmetric=True)  # family blocks are symmetric
+            Cb = Cf if same else couple_family_t(Cb, Hb, symmetric=True)
         out = (Cf, Cb)
         if len(blocks) > 1:
             self._remember(key, out)

@@ -362,12 +362,29 @@ def tip_whirl_t(R: np.ndarray, Hf: np.ndarray, Hb: np.ndarray, Cj: np.ndarray | 
     return out
 
 
-def couple_family_t(A: np.ndarray, B: np.ndarray, Cd=None) -> np.ndarray:
+def _mm2_sym(A, B, ws, base):
+    """base − A B for a product known to be symmetric (reciprocity): the (1, 0) entry is the
+    (0, 1) one, so three entry products instead of four."""
+    out = [[None, None], [None, None]]
+    tmp = ws.tmp
+    for i, j in ((0, 0), (0, 1), (1, 1)):
+        c = np.multiply(A[i][0], B[0][j], out=ws.take())
+        np.multiply(A[i][1], B[1][j], out=tmp)
+        c += tmp
+        np.subtract(base[i][j], c, out=c)
+        out[i][j] = c
+    out[1][0] = out[0][1]
+    return out
+
+
+def couple_family_t(A: np.ndarray, B: np.ndarray, Cd=None, symmetric: bool = False) -> np.ndarray:
     """Two-end coupling (eqs. 67–70) of one whirl family: A's end 2 to B's end 1, both (4, 4, n)
     on the planar [U1, Ψ1, U2, Ψ2]; Cd: None or the joint's (translational, rotational)
     compliances, each (n,). Returns C (4, 4, n), ends [A end 1, B end 2]:
     C11 = A11 − A12 X A21, C12 = A12 X B12, C21 = B21 X A21, C22 = B22 − B21 X B12,
-    X = (A22 + B11 + C_j)⁻¹ (2×2, closed form; near-singular frequencies re-solved densely)."""
+    X = (A22 + B11 + C_j)⁻¹ (2×2, closed form; near-singular frequencies re-solved densely).
+    symmetric: A and B are symmetric (a family block of segments, reciprocity), so C is too:
+    C21 = C12ᵀ and the symmetric C11, C22 need three entries each (a quarter fewer products)."""
     n = A.shape[-1]
     bad = np.zeros(n, dtype=bool)
     ws = _arena(n)
@@ -378,11 +395,21 @@ def couple_family_t(A: np.ndarray, B: np.ndarray, Cd=None) -> np.ndarray:
     ws.give(X)
     A12, B21 = _blk(A, 0, 2), _blk(B, 2, 0)
     out = np.empty((4, 4, n), dtype=complex)
-    for (r, c, U, V, base) in ((0, 0, A12, XA21, _blk(A, 0, 0)), (0, 2, A12, XB12, None),
-                               (2, 0, B21, XA21, None), (2, 2, B21, XB12, _blk(B, 2, 2))):
-        t = _mm2(U, V, ws)
-        _put(out, r, c, t, base=base)
+    if symmetric:
+        for (r, U, V, base) in ((0, A12, XA21, _blk(A, 0, 0)), (2, B21, XB12, _blk(B, 2, 2))):
+            t = _mm2_sym(U, V, ws, base)
+            _put(out, r, r, t)
+            ws.free.extend((t[1][1], t[0][1], t[0][0]))
+        t = _mm2(A12, XB12, ws)
+        _put(out, 0, 2, t)
+        out[2, 0], out[3, 0], out[2, 1], out[3, 1] = out[0, 2], out[0, 3], out[1, 2], out[1, 3]
         ws.give(t)
+    else:
+        for (r, c, U, V, base) in ((0, 0, A12, XA21, _blk(A, 0, 0)), (0, 2, A12, XB12, None),
+                                   (2, 0, B21, XA21, None), (2, 2, B21, XB12, _blk(B, 2, 2))):
+            t = _mm2(U, V, ws)
+            _put(out, r, c, t, base=base)
+            ws.give(t)
     if np.any(bad):
         Sb = A[2:, 2:][:, :, bad] + B[:2, :2][:, :, bad]
         if Cd is not None:

@@ -122,3 +122,22 @@ def test_whirl_block_coupling_equals_station_coupling():
     scale = np.abs(ref).max(axis=(0, 1))
     assert np.max(np.abs(got - ref) / scale) < 1e-9
     np.testing.assert_allclose(WHIRL_T @ WHIRL_T_INV, np.eye(4), atol=1e-15)
+
+
+def test_symmetric_family_coupling_equals_whole_beam():
+    """couple_family_t with the reciprocity shortcut (symmetric=True) on the two halves of a
+    spinning segment reproduces the closed form of the whole segment, family by family."""
+    from rotor_dynamics_ros.coupling import couple_family_t
+    from rotor_dynamics_ros.timoshenko import section_of, segment_whirl_t
+
+    f = np.linspace(50.0, 4500.0, 300)
+    w, Om = 2 * np.pi * f, 30000.0 * 2 * np.pi / 60
+    half = segment_whirl_t(section_of(Segment(0.07, 0.05, 0.01), STEEL), w, Om, "exact")
+    whole = segment_whirl_t(section_of(Segment(0.14, 0.05, 0.01), STEEL), w, Om, "exact")
+    for H, W in zip(half, whole):
+        got = couple_family_t(H, H, symmetric=True)
+        plain = couple_family_t(H, H)
+        scale = np.abs(W).max(axis=(0, 1))
+        assert np.max(np.abs(got - W) / scale) < 1e-9
+        assert np.max(np.abs(got - plain) / scale) < 1e-12
+        np.testing.assert_array_equal(got, got.transpose(1, 0, 2))
