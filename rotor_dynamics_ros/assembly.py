@@ -214,6 +214,18 @@ class Assembly:
         return _in_order(segment_whirl_t(sec, 2.0 * np.pi * f, speed * RPM_TO_RAD_S, method, out=out),
                          speed)
 
+    def _symmetric(self, speed) -> bool:
+        """Whether every bearing's family-coordinate dynamic stiffness is complex-symmetric at this
+        speed (no cross terms, or kxy = −kyx when spinning), so that the base receptance is
+        symmetric too (reciprocity; segments and isotropic joints always are) and the couplings
+        may skip the transposed products (``tip_whirl_t(symmetric=True)``)."""
+        for st in self._stations:
+            if st:
+                D = bearing_whirl_stiffness_t(st, [1.0], speed)[0][:, :, 0]
+                if not np.allclose(D, D.T, rtol=1e-13, atol=0.0):
+                    return False
+        return True
+
     def _build_dynamic(self, speed, f, method):
         """(4, 4, n) whirl-coordinate receptance at the holder free end, f > 0.
 
@@ -223,6 +235,7 @@ class Assembly:
         secs = [section_of(s, self._material(s)) for s in (*self._pieces, *self.model.holder_segments)]
         prepare_sections(secs, 2.0 * np.pi * f, speed * RPM_TO_RAD_S, method)  # all roots at once
         R, iso = None, True
+        sym = self._symmetric(speed)
         bufs = [np.empty((4, 4, f.size), dtype=complex) for _ in range(2)]  # ping-pong results
         seg_buf = np.empty(32 * f.size, dtype=complex)  # each piece's blocks, used once
 
@@ -243,7 +256,7 @@ class Assembly:
                 else:
                     R = whirl_blocks_full(Hf, Hb, 1, 1)
             else:
-                R = tip_whirl_t(R, Hf, Hb, isotropic=iso, out=nxt(R))
+                R = tip_whirl_t(R, Hf, Hb, isotropic=iso, out=nxt(R), symmetric=sym)
             if self._stations[i + 1]:
                 D, idx = bearing_whirl_stiffness_t(self._stations[i + 1], f, speed)
                 if idx:  # a bearing of zero stiffness and damping changes nothing
@@ -252,7 +265,7 @@ class Assembly:
             Hf, Hb = self._segment(seg, f, speed, method, seg_buf)
             joint = self.model.holder_joint if j == 0 else None
             R = tip_whirl_t(R, Hf, Hb, None if joint is None else joint_compliance_t(joint, f),
-                            isotropic=iso, out=nxt(R))
+                            isotropic=iso, out=nxt(R), symmetric=sym)
         return R
 
     def _static_chain(self, speed):
@@ -329,7 +342,7 @@ class Assembly:
         grid = self._grid_key(f)
         Cf, Cb = self._tool_chain(tool, f, grid, speed, method)
         Cj = None if tool.joint is None else joint_compliance_t(tool.joint, f)
-        return tip_whirl_t(base, Cf, Cb, Cj, out=out)
+        return tip_whirl_t(base, Cf, Cb, Cj, out=out, symmetric=self._symmetric(speed))
 
     def _tool_chain(self, tool, f, grid, speed, method):
         secs = tuple(section_of(seg, self._material(seg)) for seg in tool.segments)

@@ -292,7 +292,8 @@ def _put(out, r, c, A, minus=False, base=None):
 
 
 def tip_whirl_t(R: np.ndarray, Hf: np.ndarray, Hb: np.ndarray, Cj: np.ndarray | None = None,
-                isotropic: bool = False, out: np.ndarray | None = None) -> np.ndarray:
+                isotropic: bool = False, out: np.ndarray | None = None,
+                symmetric: bool = False) -> np.ndarray:
     """tip_t in family coordinates: R (4, 4, n) the base's free-end receptance (``to_family_t``
     order), the segment's family blocks Hf, Hb (4, 4, n) on [U1, Ψ1, U2, Ψ2], an isotropic joint
     compliance Cj (4, 4, n, diagonal) or None. Returns B22 − B21 (R + B11 + Cj)⁻¹ B12, (4, 4, n).
@@ -301,7 +302,10 @@ def tip_whirl_t(R: np.ndarray, Hf: np.ndarray, Hb: np.ndarray, Cj: np.ndarray | 
     complement on the family partition, closed-form 2×2 inverses), entry by entry over frequency;
     ``isotropic`` (R itself family-diagonal, no bearing yet) reduces it to one 2×2 solve per
     family. Frequencies where a 2×2 pivot block is near singular are re-solved densely.
-    out: an optional (4, 4, n) complex result buffer (not R)."""
+    out: an optional (4, 4, n) complex result buffer (not R).
+    symmetric: R is complex-symmetric too (reciprocity; in family coordinates every bearing
+    without cross terms and every isotropic joint keeps it so, see Assembly), so is the result:
+    the transposed products are not formed (about a fifth fewer entry products)."""
     n = R.shape[-1]
     bad = np.zeros(n, dtype=bool)
     ws = _arena(n)
@@ -319,6 +323,35 @@ def tip_whirl_t(R: np.ndarray, Hf: np.ndarray, Hb: np.ndarray, Cj: np.ndarray | 
         _put(out, 2, 2, _mm2(Ub, _mm2(_inv2(Sbb, bad, ws), G, ws), ws), base=_blk(Hb, 2, 2))
         out[:2, 2:] = 0.0
         out[2:, :2] = 0.0
+    elif symmetric:
+        Sfb, Sbf = _blk(R, 0, 2), _blk(R, 2, 0)
+        a = _inv2(Sff, bad, ws)
+        ws.give(Sff)
+        P1 = _mm2(a, Sfb, ws)
+        P2 = [[P1[0][0], P1[1][0]], [P1[0][1], P1[1][1]]]  # Sbf a = (a Sfb)ᵀ
+        Wm = _mm2_sym(Sbf, P1, ws, Sbb)  # Sbb − Sbf a Sfb
+        ws.give(Sbb)
+        w = _inv2(Wm, bad, ws)
+        _give_sym(ws, Wm)
+        wG = _mm2(w, G, ws)
+        P2F = _mm2(P2, F, ws)
+        Y = _mm2(w, P2F, ws)
+        ws.give(w, P2F)
+        aF, P1Y = _mm2(a, F, ws), _mm2(P1, Y, ws)
+        Xff = _plus(aF, P1Y, ws)
+        ws.give(aF, P1Y, a, Y)
+        t = _mm2_sym(Uf, Xff, ws, _blk(Hf, 2, 2))
+        _put(out, 0, 0, t)
+        _give_sym(ws, t)
+        ws.give(Xff)
+        t = _mm2(P1, wG, ws)
+        t2 = _mm2(Uf, t, ws)
+        _put(out, 0, 2, t2)
+        out[2, 0], out[3, 0], out[2, 1], out[3, 1] = out[0, 2], out[0, 3], out[1, 2], out[1, 3]
+        ws.give(t, t2, P1)
+        t = _mm2_sym(Ub, wG, ws, _blk(Hb, 2, 2))
+        _put(out, 2, 2, t)
+        _give_sym(ws, t)
     else:
         Sfb, Sbf = _blk(R, 0, 2), _blk(R, 2, 0)
         # intermediate 2×2 blocks go back to the arena after their last use (ws.give), so the
@@ -377,6 +410,11 @@ def _mm2_sym(A, B, ws, base):
     return out
 
 
+def _give_sym(ws, b):
+    """Release the three distinct rows of a symmetric block from _mm2_sym."""
+    ws.free.extend((b[1][1], b[0][1], b[0][0]))
+
+
 def couple_family_t(A: np.ndarray, B: np.ndarray, Cd=None, symmetric: bool = False) -> np.ndarray:
     """Two-end coupling (eqs. 67–70) of one whirl family: A's end 2 to B's end 1, both (4, 4, n)
     on the planar [U1, Ψ1, U2, Ψ2]; Cd: None or the joint's (translational, rotational)
@@ -399,7 +437,7 @@ def couple_family_t(A: np.ndarray, B: np.ndarray, Cd=None, symmetric: bool = Fal
         for (r, U, V, base) in ((0, A12, XA21, _blk(A, 0, 0)), (2, B21, XB12, _blk(B, 2, 2))):
             t = _mm2_sym(U, V, ws, base)
             _put(out, r, r, t)
-            ws.free.extend((t[1][1], t[0][1], t[0][0]))
+            _give_sym(ws, t)
         t = _mm2(A12, XB12, ws)
         _put(out, 0, 2, t)
         out[2, 0], out[3, 0], out[2, 1], out[3, 1] = out[0, 2], out[0, 3], out[1, 2], out[1, 3]

@@ -141,3 +141,30 @@ def test_symmetric_family_coupling_equals_whole_beam():
         assert np.max(np.abs(got - W) / scale) < 1e-9
         assert np.max(np.abs(got - plain) / scale) < 1e-12
         np.testing.assert_array_equal(got, got.transpose(1, 0, 2))
+
+
+def test_symmetric_tip_coupling_equals_station_coupling():
+    """tip_whirl_t(symmetric=True) on a base that mixes the families but is reciprocal (an
+    anisotropic bearing kx ≠ ky, no cross terms, added by structural modification) against the
+    plain 4×4 station-order coupling tip_t, and the shortcut is refused nowhere it matters: the
+    result equals the general path."""
+    from rotor_dynamics_ros.bearings import modify_t
+    from rotor_dynamics_ros.coupling import from_family_t, tip_t, tip_whirl_t, to_family_t
+    from rotor_dynamics_ros.timoshenko import section_of, segment_t, segment_whirl_t
+
+    f = np.linspace(50.0, 4500.0, 300)
+    w, Om = 2 * np.pi * f, 30000.0 * 2 * np.pi / 60
+    sec = section_of(Segment(0.12, 0.05, 0.01), STEEL)
+    B = segment_t(sec, w, Om, "exact")
+    Hf, Hb = segment_whirl_t(sec, w, Om, "exact")
+    base = segment_t(section_of(Segment(0.3, 0.08), STEEL), w, Om, "exact")[4:, 4:]
+    D = np.zeros((2, 2, f.size), dtype=complex)
+    D[0, 0], D[1, 1] = 5.5e7 + 10j * w, 7.5e7 + 10j * w  # bearing on (ux, uy), kx ≠ ky
+    base = modify_t(base, [0, 2], D)
+    ref = tip_t(base, B)
+    got = from_family_t(tip_whirl_t(to_family_t(base), Hf, Hb, symmetric=True))
+    plain = from_family_t(tip_whirl_t(to_family_t(base), Hf, Hb))
+    scale = np.abs(ref).max(axis=(0, 1))
+    assert np.max(np.abs(got - ref) / scale) < 1e-9
+    assert np.max(np.abs(got - plain) / scale) < 1e-9
+    assert np.max(np.abs(ref[0, 2]) / scale) > 1e-3  # the bearing really couples x and y
