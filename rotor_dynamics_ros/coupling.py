@@ -303,8 +303,9 @@ def tip_whirl_t(R: np.ndarray, Hf: np.ndarray, Hb: np.ndarray, Cj: np.ndarray | 
     ``isotropic`` (R itself family-diagonal, no bearing yet) reduces it to one 2×2 solve per
     family. Frequencies where a 2×2 pivot block is near singular are re-solved densely.
     out: an optional (4, 4, n) complex result buffer (not R).
-    symmetric: R is complex-symmetric too (reciprocity; in family coordinates every bearing
-    without cross terms and every isotropic joint keeps it so, see Assembly), so is the result:
+    symmetric: R is complex-symmetric too, like the segment's blocks (reciprocity; in family
+    coordinates every bearing without cross terms and every isotropic joint keeps it so, see
+    Assembly), so is the result:
     the transposed products are not formed (about a fifth fewer entry products)."""
     n = R.shape[-1]
     bad = np.zeros(n, dtype=bool)
@@ -336,7 +337,7 @@ def tip_whirl_t(R: np.ndarray, Hf: np.ndarray, Hb: np.ndarray, Cj: np.ndarray | 
         wG = _mm2(w, G, ws)
         P2F = _mm2(P2, F, ws)
         Y = _mm2(w, P2F, ws)
-        ws.give(w, P2F)
+        ws.give(w)
         aF, P1Y = _mm2(a, F, ws), _mm2(P1, Y, ws)
         Xff = _plus(aF, P1Y, ws)
         ws.give(aF, P1Y, a, Y)
@@ -344,11 +345,11 @@ def tip_whirl_t(R: np.ndarray, Hf: np.ndarray, Hb: np.ndarray, Cj: np.ndarray | 
         _put(out, 0, 0, t)
         _give_sym(ws, t)
         ws.give(Xff)
-        t = _mm2(P1, wG, ws)
-        t2 = _mm2(Uf, t, ws)
+        # the segment blocks are symmetric too (Uf = Fᵀ), so Uf P1 = (P1ᵀ F)ᵀ = P2Fᵀ
+        t2 = _mm2([[P2F[0][0], P2F[1][0]], [P2F[0][1], P2F[1][1]]], wG, ws)
         _put(out, 0, 2, t2)
         out[2, 0], out[3, 0], out[2, 1], out[3, 1] = out[0, 2], out[0, 3], out[1, 2], out[1, 3]
-        ws.give(t, t2, P1)
+        ws.give(t2, P1, P2F)
         t = _mm2_sym(Ub, wG, ws, _blk(Hb, 2, 2))
         _put(out, 2, 2, t)
         _give_sym(ws, t)
