@@ -320,7 +320,7 @@ class Assembly:
             R[:, :, ~pos] = to_family_t(self._static_tool(static_base, tool)[:, :, None], np.sign(speed))
         R = station_from_family(R, np.sign(speed))
         self._stats["tool_couplings"] += 1
-        H = R[:, [0, 2]][:, :, [0, 2]]
+        H = np.ascontiguousarray(R[:, ::2, ::2])  # (ux, uy) rows and columns, one copy
         R.setflags(write=False)
         H.setflags(write=False)
         return ToolTipFrf(frequency_hz=f, H=H, R=R, speed_rpm=speed, tool_id=str(tool.id), method=method)
