@@ -69,8 +69,24 @@ def _whirl_family(p, phi, d, w, s):
     to R_xy (eqs. 51–54, 60–63), i.e. φφᵀ/(d(p − sω)) to H_f = R_xx − iR_xy and φφᵀ/(d(p + sω))
     to H_b = R_xx + iR_xy."""
     S = (phi[:, :, None] * phi[:, None, :]).reshape(-1, 16)
-    dp, dw = (d * p)[:, None], (s * d)[:, None] * w[None, :]
-    return S, 1.0 / (dp - dw), 1.0 / (dp + dw)
+    poles = _Poles(d * p, s * d, w)
+    return S, poles, poles
+
+
+class _Poles:
+    """The frequency functions 1/(dp ∓ sdω) of a family's modal terms, written by ``_combine``
+    straight into its (m, 2, n) scratch (no (m, n) temporaries and no concatenation copy)."""
+
+    def __init__(self, dp, sd, w):
+        self.dp, self.sd, self.w = dp[:, None], sd[:, None], w[None, :]
+        self.shape = (dp.size, w.size)
+
+    def fill(self, gf, gb):
+        np.multiply(self.sd, self.w, out=gb)
+        np.subtract(self.dp, gb, out=gf)
+        np.add(self.dp, gb, out=gb)
+        np.reciprocal(gf, out=gf)
+        np.reciprocal(gb, out=gb)
 
 
 def _whirl_terms(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi, residual: bool):
@@ -163,8 +179,14 @@ def _combine(terms, n, same, out=None):
         Hf = np.matmul(P, np.concatenate([gf for _, gf, _ in terms], out=G), out=o).reshape(4, 4, n)
         return Hf, Hf
     G = _scratch(m, 2 * n).reshape(m, 2, n)
-    np.concatenate([gf for _, gf, _ in terms], out=G[:, 0])
-    np.concatenate([gb for _, _, gb in terms], out=G[:, 1])
+    r = 0
+    for _, gf, gb in terms:
+        k = gf.shape[0]
+        if isinstance(gf, _Poles):
+            gf.fill(G[r:r + k, 0], G[r:r + k, 1])
+        else:
+            G[r:r + k, 0], G[r:r + k, 1] = gf, gb
+        r += k
     o = None if out is None else out[:32 * n].reshape(16, 2 * n)
     H = np.matmul(P, G.reshape(m, 2 * n), out=o).reshape(16, 2, n)
     return H[:, 0].reshape(4, 4, n), H[:, 1].reshape(4, 4, n)
