@@ -25,8 +25,9 @@ import numpy as np
 from .checks import check_frequency_hz, check_speed_rpm
 from . import batched as bt
 from .bearings import bearing_static_stiffness, bearing_whirl_stiffness_t, modify_t
-from .coupling import (couple_family_t, from_family_t, joint_compliance_t, station_from_family,
-                       tip_whirl_t, to_family_t, whirl_blocks_full)
+from .coupling import joint_compliance_t
+from .family_coupling import (couple_family_t, from_family_t, station_from_family, tip_whirl_t, to_family_t,
+                              whirl_blocks_full)
 from .timoshenko import (RPM_TO_RAD_S, prepare_sections, section_of, segment_static_stiffness,
                          segment_whirl_t)
 
@@ -54,7 +55,7 @@ def _nbytes(blocks) -> int:
 
 
 def _in_order(blocks, speed):
-    """A segment's (H_f, H_b) in the order of the family coordinates (coupling.family_transform):
+    """A segment's (H_f, H_b) in the order of the family coordinates (family_coupling.family_transform):
     at negative speed the H_b family whirls with the spin and comes first."""
     return blocks[::-1] if speed < 0 else blocks
 
@@ -186,7 +187,7 @@ class Assembly:
 
     def _base(self, speed: float, f: np.ndarray, method: str) -> np.ndarray:
         """(4, 4, n) free-end receptance of spindle + bearings + holder in whirl coordinates
-        (coupling.WHIRL_T), frequency last, cached."""
+        (family_coupling.WHIRL_T), frequency last, cached."""
         key = (speed, self._grid_key(f), method)
         hit = self._cache.get(key)
         if hit is not None:

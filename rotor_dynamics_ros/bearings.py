@@ -18,6 +18,7 @@ import numpy as np
 
 from .checks import check_speed_rpm
 from . import batched as bt
+from .family_coupling import family_transform, modify2_t
 
 __all__ = ["bearing_dynamic_stiffness", "bearing_static_stiffness", "structural_modification",
            "bearing_dynamic_stiffness_t", "bearing_whirl_stiffness_t", "modify_t"]
@@ -59,11 +60,9 @@ def bearing_dynamic_stiffness_t(bearing, frequency_hz, speed_rpm) -> np.ndarray:
 
 def bearing_whirl_stiffness_t(bearings, frequency_hz, speed_rpm):
     """Summed dynamic stiffness (4, 4, n) of ``bearings`` (acting at one station, in parallel) in
-    family coordinates (``coupling.family_transform``): T (K + iωC) T⁻¹, and the DOFs it acts on
+    family coordinates (``family_coupling.family_transform``): T (K + iωC) T⁻¹, and the DOFs it acts on
     (rows or columns not all zero). An asymmetric bearing (kx ≠ ky, cross terms) couples the
     forward and backward whirl families; a symmetric one does not."""
-    from .coupling import family_transform
-
     T, Ti = family_transform(float(np.sign(check_speed_rpm(speed_rpm))))
     w = 2.0 * np.pi * np.asarray(frequency_hz, dtype=float)
     k, c = np.zeros((4, 4)), np.zeros((4, 4))
@@ -83,8 +82,6 @@ def modify_t(alpha: np.ndarray, idx, D: np.ndarray) -> np.ndarray:
     idx = list(idx)
     k = len(idx)
     if k == 2 and alpha.shape[0] == 4:  # a translational bearing on a station: 2×2 closed form
-        from .coupling import modify2_t
-
         return modify2_t(alpha, idx, D)
     return modify_general_t(alpha, idx, D)
 

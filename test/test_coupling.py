@@ -99,8 +99,8 @@ def test_whirl_block_coupling_equals_station_coupling():
     """tip_whirl_t (2×2 family blocks in whirl coordinates) against the plain 4×4 station-order
     tip coupling, for a spinning segment on a base that mixes the families (asymmetric, cross-coupled
     receptance, as after a bearing)."""
-    from rotor_dynamics_ros.coupling import (WHIRL_T, WHIRL_T_INV, from_family_t, tip_t, tip_whirl_t,
-                                             to_family_t)
+    from rotor_dynamics_ros.coupling import tip_t
+    from rotor_dynamics_ros.family_coupling import WHIRL_T, WHIRL_T_INV, from_family_t, tip_whirl_t, to_family_t
     from rotor_dynamics_ros.timoshenko import section_of, segment_t, segment_whirl_t
 
     f = np.linspace(50.0, 4500.0, 300)
@@ -127,7 +127,7 @@ def test_whirl_block_coupling_equals_station_coupling():
 def test_symmetric_family_coupling_equals_whole_beam():
     """couple_family_t with the reciprocity shortcut (symmetric=True) on the two halves of a
     spinning segment reproduces the closed form of the whole segment, family by family."""
-    from rotor_dynamics_ros.coupling import couple_family_t
+    from rotor_dynamics_ros.family_coupling import couple_family_t
     from rotor_dynamics_ros.timoshenko import section_of, segment_whirl_t
 
     f = np.linspace(50.0, 4500.0, 300)
@@ -149,7 +149,8 @@ def test_symmetric_tip_coupling_equals_station_coupling():
     plain 4×4 station-order coupling tip_t, and the shortcut is refused nowhere it matters: the
     result equals the general path."""
     from rotor_dynamics_ros.bearings import modify_t
-    from rotor_dynamics_ros.coupling import from_family_t, tip_t, tip_whirl_t, to_family_t
+    from rotor_dynamics_ros.coupling import tip_t
+    from rotor_dynamics_ros.family_coupling import from_family_t, tip_whirl_t, to_family_t
     from rotor_dynamics_ros.timoshenko import section_of, segment_t, segment_whirl_t
 
     f = np.linspace(50.0, 4500.0, 300)
