@@ -195,7 +195,7 @@ def node_latency_on_off(workdir: Path, repeats: int) -> dict:
     from std_srvs.srv import Trigger
 
     from rotor_dynamics_ros.demo import claim_domain_id
-    from rotor_dynamics_ros.node import RotorDynamicsNode
+    from rotor_dynamics_ros.ros_node import RotorDynamicsNode
 
     ctx = Context()
     rclpy.init(context=ctx, domain_id=claim_domain_id())

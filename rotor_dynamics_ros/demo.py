@@ -85,7 +85,7 @@ def run(out: Path, timeout_s: float = 30.0) -> int:
     from rotor_dynamics_msgs.msg import CuttingRecommendation, StabilityLobes, ToolChange, ToolTipFrf
     from std_msgs.msg import Float64
 
-    from rotor_dynamics_ros.node import RotorDynamicsNode
+    from rotor_dynamics_ros.ros_node import RotorDynamicsNode
 
     out.mkdir(parents=True, exist_ok=True)
     domain = claim_domain_id()

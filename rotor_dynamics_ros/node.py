@@ -32,15 +32,6 @@ options:
 """
 
 
-
-def __getattr__(name):  # `from rotor_dynamics_ros.node import RotorDynamicsNode` without importing ROS early
-    if name in ("RotorDynamicsNode", "LatestInbox"):
-        from rotor_dynamics_ros import ros_node
-
-        return getattr(ros_node, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
 def main(argv=None) -> int:
     """Console script `rotor_dynamics_node`. Exit status 0 after SIGINT/SIGTERM, 2 on bad start-up input."""
     argv = list(sys.argv if argv is None else argv)

@@ -22,7 +22,7 @@ from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
 from rotor_dynamics_ros import conversions
-from rotor_dynamics_ros.inbox import LatestInbox  # noqa: F401  (node.LatestInbox)
+from rotor_dynamics_ros.inbox import LatestInbox
 from rotor_dynamics_ros.model import DEFAULT_MODEL_PATH, load_model
 from rotor_dynamics_ros.node_diagnostics import DiagnosticsHost
 from rotor_dynamics_ros.node_recording import RecordingHost
