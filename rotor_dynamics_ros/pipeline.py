@@ -35,9 +35,7 @@ from rotor_dynamics_ros import stability
 from rotor_dynamics_ros.assembly import Assembly
 from rotor_dynamics_ros.recommend import Recommendation, recommend, speed_dependent_boundary
 from rotor_dynamics_ros.stability_grid import refine_for_lobes
-from rotor_dynamics_ros.settings import (  # noqa: F401  (re-exported: the node and replay import them from here)
-    MAX_FREQUENCY_POINTS, MAX_SPEED_RPM, METHODS, MILLING, RANGES, Settings, check_speed,
-)
+from rotor_dynamics_ros.settings import Settings, check_speed
 
 # Below this speed the recommendation uses the absolute stability limit (see Pipeline.recommendation).
 MIN_LOBE_SPEED_RPM = 2000.0

@@ -116,7 +116,8 @@ def verify(path, *, model_path=None, rtol: float = 1e-6, progress: bool = True) 
 
         from rotor_dynamics_ros import conversions
         from rotor_dynamics_ros.model import load_model, parse_model
-        from rotor_dynamics_ros.pipeline import Pipeline, Settings, check_speed
+        from rotor_dynamics_ros.pipeline import Pipeline
+        from rotor_dynamics_ros.settings import Settings, check_speed
 
         configs = recorded_configs(session)
         if not configs and model_path is None:

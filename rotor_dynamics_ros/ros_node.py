@@ -26,7 +26,8 @@ from rotor_dynamics_ros.inbox import LatestInbox
 from rotor_dynamics_ros.model import DEFAULT_MODEL_PATH, load_model
 from rotor_dynamics_ros.node_diagnostics import DiagnosticsHost
 from rotor_dynamics_ros.node_recording import RecordingHost
-from rotor_dynamics_ros.pipeline import METHODS, MILLING, RANGES, Pipeline, Settings, check_speed
+from rotor_dynamics_ros.pipeline import Pipeline
+from rotor_dynamics_ros.settings import METHODS, MILLING, RANGES, Settings, check_speed
 from rotor_dynamics_ros.recording import default_record_directory
 
 SPEED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.BEST_EFFORT,
