@@ -1,8 +1,9 @@
 """Spindle–holder–tool assembly: tool-tip receptances with a per-speed cache (the fast tool swap).
 
-The spindle segments are joined rear to front by receptance coupling (eqs. 64–72), each bearing is
-added by structural modification where it sits (eqs. 73–79; a bearing inside a segment splits it
-there), then the holder follows (through ``model.holder_joint`` if set). The resulting 4×4 direct
+The spindle segments are joined rear to front by receptance coupling (eqs. 64–72), then the holder
+(through ``model.holder_joint`` if set); the bearings enter by structural modification (eqs. 73–79;
+a bearing inside a segment splits it there), their family-diagonal part where they sit and the part
+that couples the whirl families after the holder (``spindle_chain``). The resulting 4×4 direct
 receptance at the holder's free end depends on speed and frequency but not on the tool, so it is kept
 in a bounded LRU keyed by (speed, frequency grid, method). A tool then costs its own segment
 receptances and one coupling chain of 4×4 solves per frequency (``coupling.tip_receptance``).
@@ -23,11 +24,10 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .checks import check_frequency_hz, check_speed_rpm
-from . import batched as bt
-from .bearings import bearing_static_stiffness, bearing_whirl_stiffness_t, modify_t
+from .bearings import bearing_static_stiffness, bearing_whirl_stiffness_t
 from .coupling import joint_compliance_t
-from .family_coupling import (couple_family_t, from_family_t, station_from_family, tip_whirl_t, to_family_t,
-                              whirl_blocks_full)
+from .family_coupling import couple_family_t, from_family_t, station_from_family, tip_whirl_t, to_family_t
+from .spindle_chain import Station, chain_free_end, scratch
 from .timoshenko import (RPM_TO_RAD_S, prepare_sections, section_of, segment_static_stiffness,
                          segment_whirl_t)
 
@@ -58,13 +58,6 @@ def _in_order(blocks, speed):
     """A segment's (H_f, H_b) in the order of the family coordinates (family_coupling.family_transform):
     at negative speed the H_b family whirls with the spin and comes first."""
     return blocks[::-1] if speed < 0 else blocks
-
-
-def _expand(D, idx):
-    """(k, k, n) stiffness on the DOFs idx -> (4, 4, n)."""
-    out = np.zeros((4, 4, D.shape[-1]), dtype=complex)
-    out[np.ix_(idx, idx)] = D
-    return out
 
 
 def _joint_static(joint) -> np.ndarray:
@@ -198,7 +191,7 @@ class Assembly:
         R = np.empty((4, 4, f.size), dtype=complex)  # frequency-last, see batched.py
         pos = f > 0
         if f.size > 1 and not pos[0] and np.all(pos[1:]):  # the usual grid from 0 Hz: a slice, not a mask
-            R[:, :, 1:] = self._build_dynamic(speed, f[1:], method)
+            self._build_dynamic(speed, f[1:], method, out=R[:, :, 1:])
         elif np.any(pos):
             R[:, :, pos] = self._build_dynamic(speed, f[pos], method)
         if not np.all(pos):
@@ -227,47 +220,33 @@ class Assembly:
                     return False
         return True
 
-    def _build_dynamic(self, speed, f, method):
+    def _build_dynamic(self, speed, f, method, out=None):
         """(4, 4, n) whirl-coordinate receptance at the holder free end, f > 0.
 
-        Segments are axisymmetric, so each is two 4×4 family blocks and a coupling is 2×2 block
-        algebra; R stays family-diagonal (``iso``) until the first bearing, whose kx ≠ ky and cross
-        terms couple the families."""
-        secs = [section_of(s, self._material(s)) for s in (*self._pieces, *self.model.holder_segments)]
+        Segments are axisymmetric, so the chain is coupled per whirl family with the bearings'
+        family-diagonal part in place and their family-coupling part (kx ≠ ky, cross terms) added
+        last (``spindle_chain.chain_free_end``)."""
+        pieces = (*self._pieces, *self.model.holder_segments)
+        secs = [section_of(s, self._material(s)) for s in pieces]
         prepare_sections(secs, 2.0 * np.pi * f, speed * RPM_TO_RAD_S, method)  # all roots at once
-        R, iso = None, True
-        sym = self._symmetric(speed)
-        bufs = [np.empty((4, 4, f.size), dtype=complex) for _ in range(2)]  # ping-pong results
-        seg_buf = np.empty(32 * f.size, dtype=complex)  # each piece's blocks, used once
+        n = f.size
+        seg_buf = scratch("assembly-segment", (32 * n,))  # each piece's blocks, used once
 
-        def nxt(R):
-            return bufs[1] if R is bufs[0] else bufs[0]
+        def rows(i):
+            Hf, Hb = self._segment(pieces[i], f, speed, method, seg_buf)
+            if Hf is not Hb and speed > 0 and np.shares_memory(Hf, seg_buf):
+                return seg_buf[:32 * n].reshape(16, 2 * n)  # already [H_f | H_b] per entry
+            return np.concatenate([Hf.reshape(16, n), Hb.reshape(16, n)], axis=1)
 
-        for i, seg in enumerate(self._pieces):
-            Hf, Hb = self._segment(seg, f, speed, method, seg_buf)
-            if i == 0:
-                if self._stations[0] and bearing_whirl_stiffness_t(self._stations[0], f[:1], speed)[1]:
-                    # bearings on end 1: modify the whole segment, keep end 2
-                    D, idx = bearing_whirl_stiffness_t(self._stations[0], f, speed)
-                    D = _expand(D, idx)
-                    A11, A12 = whirl_blocks_full(Hf, Hb, 0, 0), whirl_blocks_full(Hf, Hb, 0, 1)
-                    A21, A22 = whirl_blocks_full(Hf, Hb, 1, 0), whirl_blocks_full(Hf, Hb, 1, 1)
-                    X = bt.solve(bt.eye(4, f.size) + bt.mm(D, A11), bt.mm(D, A12))
-                    R, iso = A22 - bt.mm(A21, X), False
-                else:
-                    R = whirl_blocks_full(Hf, Hb, 1, 1)
-            else:
-                R = tip_whirl_t(R, Hf, Hb, isotropic=iso, out=nxt(R), symmetric=sym)
-            if self._stations[i + 1]:
-                D, idx = bearing_whirl_stiffness_t(self._stations[i + 1], f, speed)
-                if idx:  # a bearing of zero stiffness and damping changes nothing
-                    R, iso = modify_t(R, idx, D), False
-        for j, seg in enumerate(self.model.holder_segments):
-            Hf, Hb = self._segment(seg, f, speed, method, seg_buf)
-            joint = self.model.holder_joint if j == 0 else None
-            R = tip_whirl_t(R, Hf, Hb, None if joint is None else joint_compliance_t(joint, f),
-                            isotropic=iso, out=nxt(R), symmetric=sym)
-        return R
+        stations = []
+        for st in (*self._stations, *([] for _ in self.model.holder_segments)):
+            D, idx = bearing_whirl_stiffness_t(st, f, speed) if st else (None, ())
+            stations.append(Station(D, idx) if idx else None)
+        joints = {}
+        if self.model.holder_joint is not None and self.model.holder_segments:
+            Cj = joint_compliance_t(self.model.holder_joint, f)
+            joints[len(self._pieces)] = (Cj[0, 0], Cj[1, 1])
+        return chain_free_end(rows, stations, joints, n, out)
 
     def _static_chain(self, speed):
         elements, springs, joints = [], [], []

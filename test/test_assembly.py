@@ -223,3 +223,67 @@ def test_family_coordinate_walk_equals_station_order_coupling(speed_rpm):
     got = Assembly(model).tool_tip_frf("T1", speed_rpm, f, method="exact").R
     scale = np.abs(R).max(axis=(1, 2), keepdims=True)
     assert np.max(np.abs(got - R) / scale) < 1e-7
+
+
+def _station_order_chain(model, tool_id, f, speed_rpm):
+    """Reference for the assembly's chain: the public station-order functions, every bearing's full
+    dynamic stiffness added where it sits (structural_modification on all 4 DOFs), the spindle cut
+    at interior bearings, closed-form segments, the holder joint in the coupling."""
+    from rotor_dynamics_ros.bearings import bearing_dynamic_stiffness, structural_modification
+    from rotor_dynamics_ros.coupling import tip_receptance
+    from rotor_dynamics_ros.timoshenko import segment_receptance
+
+    def seg_r(seg):
+        return segment_receptance(seg, model.material, f, speed_rpm, method="exact")
+
+    def modify(A, dofs, z):
+        for b in model.bearings:
+            if abs(b.position - z) < 1e-9:
+                A = structural_modification(A, dofs, bearing_dynamic_stiffness(b, f, speed_rpm))
+        return A
+
+    cuts = sorted({b.position for b in model.bearings})
+    pieces, z0 = [], 0.0
+    for seg in model.spindle_segments:
+        stops = [z0, *[c for c in cuts if z0 + 1e-9 < c < z0 + seg.length - 1e-9], z0 + seg.length]
+        pieces += [(replace(seg, length=b - a), a, b) for a, b in zip(stops[:-1], stops[1:])]
+        z0 += seg.length
+    R = None
+    for seg, a, b in pieces:
+        B = seg_r(seg)
+        R = modify(B, range(4), a)[:, 4:, 4:] if R is None else tip_receptance(R, B)
+        R = modify(R, range(4), b)
+    for j, seg in enumerate(model.holder_segments):
+        joint = model.holder_joint if j == 0 else None
+        R = tip_receptance(R, seg_r(seg), joint=joint, frequency_hz=f if joint else None)
+    for seg in model.tool(tool_id).segments:
+        R = tip_receptance(R, seg_r(seg))
+    return R
+
+
+@pytest.mark.parametrize("speed_rpm", [-25000.0, 0.0, 40000.0])
+@pytest.mark.parametrize("variant", ["cross_and_rotational", "bearings_at_the_ends", "holder_joint"])
+def test_deferred_bearing_anisotropy_equals_modification_in_place(variant, speed_rpm):
+    """The assembly adds each bearing's family-diagonal part where it sits and its family-coupling
+    part (kx ≠ ky, cross terms, kθx ≠ kθy) after the holder (spindle_chain.py); the reference adds
+    the whole bearing where it sits, in station order. Bearings with cross stiffness and damping and
+    rotational stiffness, bearings at z = 0, inside a segment and at the nose, a flexible holder
+    joint."""
+    model = load_model(DEFAULT_MODEL_PATH)
+    rear, front = model.bearings
+    if variant == "cross_and_rotational":
+        bearings = (replace(rear, kxy=1.2e7, kyx=-4e6, cxy=3.0, k_theta_x=2e5, k_theta_y=6e5,
+                            c_theta_y=0.5),
+                    replace(front, kxy=-5e6, kyx=-5e6, k_theta_x=1e5))
+        model = replace(model, bearings=bearings)
+    elif variant == "bearings_at_the_ends":
+        mid = replace(front, name="mid", position=0.3, kx=2e7, ky=9e7)
+        model = replace(model, bearings=(replace(rear, position=0.0), mid,
+                                         replace(front, position=0.587)))
+    else:
+        model = replace(model, holder_joint=Joint(2e8, 3e6, 40.0, 2.0))
+    f = np.r_[np.linspace(900.0, 1000.0, 41), GRID[1::9]]
+    ref = _station_order_chain(model, "T1", f, speed_rpm)
+    got = Assembly(model).tool_tip_frf("T1", speed_rpm, f, method="exact").R
+    scale = np.abs(ref).max(axis=(1, 2), keepdims=True)
+    assert np.max(np.abs(got - ref) / scale) < 1e-7
