@@ -6,60 +6,97 @@ from __future__ import annotations
 
 import threading
 from dataclasses import replace
-from functools import lru_cache
 
 import numpy as np
 
 from .timoshenko import Section
-from .timoshenko_modes import (_first_elastic_estimate, _rigid_rotation, cutoff,
+from .timoshenko_modes import (_first_elastic_estimate, _rigid_rotation, _store, cutoff,
                                damped_modes, family_modes, prefetch_families)
 
-__all__ = ["modal_whirl", "modal_blocks", "modal_station", "tail_coefficients"]
+__all__ = ["modal_whirl", "modal_blocks", "modal_station", "tail_coefficients", "prefetch_tails"]
 
 
-@lru_cache(maxsize=1024)
+_TAILS: dict = {}  # (section, Ω, n_modes, w_hi) -> (G0, G2, X1, X3)
+
+
 def tail_coefficients(sec: Section, Omega: float, n_modes, w_hi):
     """Low-frequency expansion of the omitted modes at spin Omega, undamped:
-    R_xx,tail = G0 + ω² G2 + …, R_xy,tail = iω (X1 + ω² X3 + …); each (4, 4).
+    R_xx,tail = G0 + ω² G2 + …, R_xy,tail = iω (X1 + ω² X3 + …); each (4, 4), read-only.
 
     The tail is what the closed-form receptance has beyond the retained modal sum (rigid-body
     modes, nutation and the retained elastic modes, all undamped). It is analytic well past the
     band (its nearest pole is the first omitted mode), so three low frequencies fix its first
     Taylor coefficients (a quadratic fit in ω², truncation O((ω/ω_N+1)⁶)). G0 at Ω = 0 is the
-    inertia-relief static flexibility of the omitted modes."""
-    und = replace(sec, loss_factor=0.0)
-    # sample at 5 % of the nearest omitted pole: the first omitted elastic mode (about 1.2 × the
-    # highest retained one) or the second-spectrum cut-off, whichever is lower
+    inertia-relief static flexibility of the omitted modes. Cached; ``prefetch_tails`` fills the
+    cache for many sections at once."""
+    key = (sec, float(Omega), n_modes, w_hi)
+    hit = _TAILS.get(key)
+    if hit is None:
+        hit = _tails_multi([sec], float(Omega), n_modes, w_hi)[0]
+        _store(_TAILS, key, hit)
+    return hit
+
+
+def prefetch_tails(secs, Omega: float, n_modes, w_hi) -> None:
+    """``tail_coefficients`` of many sections at one spin (e.g. every segment of an assembly at a
+    new speed) in one pass: one stacked solve for all closed-form samples, one for all fits."""
+    Omega = float(Omega)
+    todo = [x for x in dict.fromkeys(secs) if (x, Omega, n_modes, w_hi) not in _TAILS]
+    if todo:
+        for x, t in zip(todo, _tails_multi(todo, Omega, n_modes, w_hi)):
+            _store(_TAILS, (x, Omega, n_modes, w_hi), t)
+
+
+def _tail_samples(und: Section, Omega: float, n_modes, w_hi) -> np.ndarray:
+    """The three fit frequencies: 5, 10, 15 % of the nearest omitted pole, i.e. the first omitted
+    elastic mode (about 1.2 × the highest retained one) or the second-spectrum cut-off, whichever
+    is lower, moved down clear of the (undamped) nutation pole."""
     n0 = family_modes(und, 0.0, n_modes, w_hi)
     el = n0.omega[~n0.nutation]
-    w_next = 1.2 * float(el.max()) if el.size else _first_elastic_estimate(sec)
-    w_ref = min(w_next, cutoff(sec, -abs(Omega)))
-    w = 0.05 * w_ref * np.array([1.0, 2.0, 3.0])
+    w_next = 1.2 * float(el.max()) if el.size else _first_elastic_estimate(und)
+    w = 0.05 * min(w_next, cutoff(und, -abs(Omega))) * np.array([1.0, 2.0, 3.0])
     fp = family_modes(und, abs(Omega), el.size, None) if Omega != 0 else None
-    if fp is not None and np.any(fp.nutation):  # keep clear of the (undamped) nutation pole
+    if fp is not None and np.any(fp.nutation):
         wn = float(fp.omega[fp.nutation][0])
         while np.min(np.abs(w / wn - 1.0)) < 0.05:
             w = 0.7 * w
-    Exx, Exy = _exact_planar(und, w, Omega)
-    Mxx, Mxy = modal_blocks(und, w, Omega, n_modes, w_hi, False)
-    txx, txy = (Exx - Mxx).real, ((Exy - Mxy) / (1j * w[None, None, :])).real
+    return w
+
+
+def _tails_multi(secs, Omega: float, n_modes, w_hi):
+    """(G0, G2, X1, X3) of every section at spin Omega: per section the fit frequencies, the
+    closed-form end matrices (both whirl families in one call) and the retained modal sum; then
+    one stacked solve for all closed-form receptances and one for all Vandermonde fits."""
+    from .timoshenko import _planar_end_matrices
+
+    spun = Omega != 0.0
+    und = [replace(x, loss_factor=0.0) for x in secs]
+    w = np.array([_tail_samples(u, Omega, n_modes, w_hi) for u in und])  # (s, 3)
+    spin = np.repeat([Omega, -Omega] if spun else [Omega], 3)
+    Ds, Fs, Mf, Mb = [], [], [], []
+    for u, wu in zip(und, w):
+        D, F = _planar_end_matrices(u, np.tile(wu, 2) if spun else wu, spin, 0.0)
+        Ds.append(D), Fs.append(F)
+        hf, hb = modal_whirl(u, wu, Omega, n_modes, w_hi, False)
+        Mf.append(hf), Mb.append(hb)
+    # H = D F⁻¹ per sample (as timoshenko._planar_exact), frequency last: (s, families, 4, 4, 3)
+    Ht = np.linalg.solve(np.swapaxes(np.concatenate(Fs), 1, 2), np.swapaxes(np.concatenate(Ds), 1, 2))
+    H = np.moveaxis(np.swapaxes(Ht, 1, 2).reshape(len(secs), -1, 3, 4, 4), 2, -1)
+    Hf, Hb = H[:, 0], H[:, -1]
+    Exx, Exy = 0.5 * (Hf + Hb), 0.5j * (Hf - Hb)
+    Mf, Mb = np.array(Mf), np.array(Mb)
+    Mxx, Mxy = 0.5 * (Mf + Mb), 0.5j * (Mf - Mb)
+    txx = (Exx - Mxx).real
+    txy = ((Exy - Mxy) / (1j * w[:, None, None, :])).real
     x = w * w
-    V = np.stack([np.ones(3), x, x * x], -1)
-    cxx = np.linalg.solve(V, txx.reshape(16, 3).T)
-    cxy = np.linalg.solve(V, txy.reshape(16, 3).T)
+    V = np.stack([np.ones_like(x), x, x * x], -1)  # (s, 3, 3)
+    rhs = np.swapaxes(np.concatenate([txx, txy], 1).reshape(len(secs), 32, 3), 1, 2)
+    c = np.linalg.solve(V, rhs)  # (s, 3, 32): [constant, ω² coefficient] of the 32 entries
+    c = c[:, :2].reshape(len(secs), 2, 2, 4, 4).transpose(0, 2, 1, 3, 4)  # (s, [xx, xy], 2, 4, 4)
     # reciprocity: the exact tail is symmetric; drop the fit's rounding asymmetry
-    out = tuple(0.5 * (c.reshape(4, 4) + c.reshape(4, 4).T) for c in (cxx[0], cxx[1], cxy[0], cxy[1]))
-    for o in out:
-        o.setflags(write=False)
-    return out
-
-
-def _exact_planar(sec, w, Omega):
-    from .batched import to_t
-    from .timoshenko import _exact_blocks
-
-    xx, xy = _exact_blocks(sec, w, Omega, 0.0)
-    return to_t(xx), to_t(xy)
+    c = 0.5 * (c + np.swapaxes(c, -1, -2))
+    c.setflags(write=False)
+    return [(ci[0, 0], ci[0, 1], ci[1, 0], ci[1, 1]) for ci in c]
 
 
 def _whirl_family(p, phi, d, w, s):
@@ -138,21 +175,46 @@ def _whirl_terms(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi, resid
             gy = sgn / (Gam * w)
             terms.append((rr, gy[None] + 0j, -gy[None] + 0j))
     if residual:
-        terms.extend(_residual_terms(sec, Omega, n_modes, None if n_modes is not None else w_hi, w))
+        terms.extend(_residual_terms(sec, Omega, n_modes, None if n_modes is not None else w_hi, w, w2))
     return terms, Oa == 0.0
 
 
-def _residual_terms(sec: Section, Omega: float, n_modes, w_hi, w: np.ndarray):
+def _residual_terms(sec: Section, Omega: float, n_modes, w_hi, w: np.ndarray, w2: np.ndarray):
     """Omitted modes with modal stiffness k_r(1 + iγ), to second order in ω/ω_r:
     R_xx: G0/(1+iγ) + ω²G2/(1+iγ)², R_xy: iωX1/(1+iγ) + iω³X3/(1+iγ)², as whirl terms
-    (H_f = R_xx − iR_xy, H_b = R_xx + iR_xy)."""
+    (H_f = R_xx − iR_xy, H_b = R_xx + iR_xy). At Ω = 0 (R_xy = 0) only the R_xx rows, as arrays."""
     G0, G2, X1, X3 = tail_coefficients(sec, float(Omega), n_modes, w_hi)
     c = 1.0 + 1j * sec.loss_factor
-    w2 = w * w
-    gxx = np.stack([np.full(w.size, 1.0 / c), w2 / (c * c)])
-    gxy = np.stack([w / c, w * w2 / (c * c)])  # −i × the R_xy functions
-    return [(np.stack([G0.ravel(), G2.ravel()]), gxx, gxx),
-            (np.stack([X1.ravel(), X3.ravel()]), gxy, -gxy)]
+    S = np.stack([G0.ravel(), G2.ravel()])
+    if Omega == 0.0:  # X1 = X3 = 0, and _combine's Ω = 0 path takes arrays
+        g = np.empty((2, w.size), dtype=complex)
+        _Tail(w, w2, c, False).fill(g, None)
+        return [(S, g, g)]
+    gxx, gxy = _Tail(w, w2, c, False), _Tail(w, w2, c, True)
+    return [(S, gxx, gxx), (np.stack([X1.ravel(), X3.ravel()]), gxy, gxy)]
+
+
+class _Tail:
+    """The residual's frequency functions, written by ``_combine`` straight into its scratch (as
+    ``_Poles``): rows (1/c, ω²/c²) of R_xx with g_b = g_f, or rows (ω/c, ω³/c²) of −iR_xy with
+    g_b = −g_f (odd); c = 1 + iγ."""
+
+    def __init__(self, w, w2, c, odd):
+        self.w, self.w2, self.k1, self.k2, self.odd = w, w2, 1.0 / c, 1.0 / (c * c), odd
+        self.shape = (2, w.size)
+
+    def fill(self, gf, gb):
+        if self.odd:
+            np.multiply(self.w, self.k1, out=gf[0])
+            np.multiply(self.w2, self.k2, out=gf[1])
+            gf[1] *= self.w
+            if gb is not None:
+                np.negative(gf, out=gb)
+        else:
+            gf[0] = self.k1
+            np.multiply(self.w2, self.k2, out=gf[1])
+            if gb is not None:
+                np.copyto(gb, gf)
 
 
 _LOCAL = threading.local()
@@ -182,7 +244,7 @@ def _combine(terms, n, same, out=None):
     r = 0
     for _, gf, gb in terms:
         k = gf.shape[0]
-        if isinstance(gf, _Poles):
+        if isinstance(gf, (_Poles, _Tail)):
             gf.fill(G[r:r + k, 0], G[r:r + k, 1])
         else:
             G[r:r + k, 0], G[r:r + k, 1] = gf, gb

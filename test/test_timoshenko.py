@@ -259,3 +259,44 @@ def test_eigen_solutions_batched_over_sections_equal_one_by_one():
         p, _, d = tm.damped_modes(x, s, 3)
         np.testing.assert_allclose(p, ref_d[0], rtol=1e-11)
         np.testing.assert_allclose(d, ref_d[2], rtol=1e-7)
+
+
+def test_residual_tails_batched_over_sections_equal_one_by_one():
+    """prepare_sections fits every section's residual tail at a new speed in one pass
+    (timoshenko_modal_sum.prefetch_tails): the same G0, G2, X1, X3 as section by section, at rest
+    and in both spin directions, for solid, hollow, short and long slender sections; and the fit
+    is the tail: between its sample frequencies the closed form minus the retained modal sum (both
+    undamped) is G0 + ω²G2 in plane and iω(X1 + ω²X3) across."""
+    from dataclasses import replace
+
+    from rotor_dynamics_ros import timoshenko_modal_sum as ms
+    from rotor_dynamics_ros.timoshenko import _exact_blocks, prepare_sections, section_of
+
+    secs = [section_of(Segment(L, do, di), STEEL) for L, do, di in
+            ((0.23, 0.09, 0.0), (0.045, 0.018, 0.0), (0.2, 0.06, 0.04), (2.0, 0.01, 0.0),
+             (0.013, 0.11, 0.05))]
+    omega = np.linspace(0.0, 2 * math.pi * 3210.0, 11)  # a band used nowhere else: nothing cached
+    w_hi = 5.0 * omega[-1]
+    for spin in (0.0, 2345.6, -2345.6):  # rad/s
+        prepare_sections(secs, omega, spin)
+        for x in secs:
+            assert (x, spin, None, w_hi) in ms._TAILS
+            got = ms.tail_coefficients(x, spin, None, w_hi)
+            ref = ms._tails_multi([x], spin, None, w_hi)[0]
+            for g, r in zip(got, ref):
+                np.testing.assert_allclose(g, r, rtol=0, atol=1e-13 * np.abs(r).max())
+            und = replace(x, loss_factor=0.0)
+            w = ms._tail_samples(und, spin, None, w_hi)[:2].mean(keepdims=True)
+            Exx, Exy = _exact_blocks(und, w, spin, 0.0)
+            Mxx, Mxy = ms.modal_blocks(und, w, spin, None, w_hi, False)
+            G0, G2, X1, X3 = got
+            # truncation O((ω/ω_N)⁶) in plane; the gyroscopic tail is tiny (1e-13 of G0 here),
+            # rounding in the closed form minus the modal sum dominates its check
+            np.testing.assert_allclose((Exx[0] - Mxx[..., 0]).real, G0 + w * w * G2,
+                                       rtol=0, atol=1e-5 * np.abs(G0).max())
+            if spin == 0.0:
+                assert not np.any(X1) and not np.any(X3) and not np.any(Exy) and not np.any(Mxy)
+            else:
+                assert np.abs(X1).max() > 0
+                np.testing.assert_allclose((Exy[0] - Mxy[..., 0]).imag / w, X1 + w * w * X3,
+                                           rtol=0, atol=1e-2 * np.abs(X1).max())
