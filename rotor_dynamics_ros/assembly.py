@@ -26,8 +26,8 @@ import numpy as np
 from .checks import check_frequency_hz, check_speed_rpm
 from .bearings import bearing_static_stiffness, bearing_whirl_stiffness_t
 from .coupling import joint_compliance_t
-from .family_coupling import couple_family_t, from_family_t, station_from_family, tip_whirl_t, to_family_t
-from .spindle_chain import Station, chain_free_end, scratch
+from .family_coupling import from_family_t, station_from_family, tip_whirl_t, to_family_t
+from .spindle_chain import Station, chain_free_end, scratch, two_end_chain
 from .timoshenko import (RPM_TO_RAD_S, prepare_sections, section_of, segment_static_stiffness,
                          segment_whirl_t)
 
@@ -208,6 +208,16 @@ class Assembly:
         return _in_order(segment_whirl_t(sec, 2.0 * np.pi * f, speed * RPM_TO_RAD_S, method, out=out),
                          speed)
 
+    def _family_rows(self, seg, f, speed, method, buf):
+        """The segment's two family blocks as rows (16, 2n), [H_f | H_b] per entry of the 4×4
+        [U1, Ψ1, U2, Ψ2] block (``spindle_chain``), in ``buf`` (≥ 32 n) where the modal sum can
+        write them straight there."""
+        n = f.size
+        Hf, Hb = self._segment(seg, f, speed, method, buf)
+        if Hf is not Hb and speed > 0 and np.shares_memory(Hf, buf):
+            return buf[:32 * n].reshape(16, 2 * n)  # already [H_f | H_b] per entry
+        return np.concatenate([Hf.reshape(16, n), Hb.reshape(16, n)], axis=1)
+
     def _symmetric(self, speed) -> bool:
         """Whether every bearing's family-coordinate dynamic stiffness is complex-symmetric at this
         speed (no cross terms, or kxy = −kyx when spinning), so that the base receptance is
@@ -231,12 +241,7 @@ class Assembly:
         prepare_sections(secs, 2.0 * np.pi * f, speed * RPM_TO_RAD_S, method)  # all roots at once
         n = f.size
         seg_buf = scratch("assembly-segment", (32 * n,))  # each piece's blocks, used once
-
-        def rows(i):
-            Hf, Hb = self._segment(pieces[i], f, speed, method, seg_buf)
-            if Hf is not Hb and speed > 0 and np.shares_memory(Hf, seg_buf):
-                return seg_buf[:32 * n].reshape(16, 2 * n)  # already [H_f | H_b] per entry
-            return np.concatenate([Hf.reshape(16, n), Hb.reshape(16, n)], axis=1)
+        rows = lambda i: self._family_rows(pieces[i], f, speed, method, seg_buf)  # noqa: E731
 
         stations = []
         for st in (*self._stations, *([] for _ in self.model.holder_segments)):
@@ -305,49 +310,37 @@ class Assembly:
         H.setflags(write=False)
         return ToolTipFrf(frequency_hz=f, H=H, R=R, speed_rpm=speed, tool_id=str(tool.id), method=method)
 
-    def _tool_segment(self, seg, f, grid, speed, method):
-        sec = section_of(seg, self._material(seg))
-        key = (sec, speed, grid, method)
-        B = self._seg_cache.get(key)
-        if B is not None:
-            self._seg_cache.move_to_end(key)
-            return B
-        B = _in_order(segment_whirl_t(sec, 2.0 * np.pi * f, speed * RPM_TO_RAD_S, method), speed)
-        self._remember(key, B)
-        return B
-
     def _couple_tool(self, base, tool, f, speed, method, out=None):
         """The tool's segments are first chained into one two-end receptance per whirl family
-        (2×2 algebra, cached per tool geometry and speed), then coupled to the cached base once."""
-        grid = self._grid_key(f)
-        Cf, Cb = self._tool_chain(tool, f, grid, speed, method)
+        (cached per tool geometry and speed), then coupled to the cached base once."""
+        n = f.size
+        C = self._tool_chain(tool, f, speed, method)
+        Cf, Cb = C[:, :n].reshape(4, 4, n), C[:, n:].reshape(4, 4, n)
         Cj = None if tool.joint is None else joint_compliance_t(tool.joint, f)
         return tip_whirl_t(base, Cf, Cb, Cj, out=out, symmetric=self._symmetric(speed))
 
-    def _tool_chain(self, tool, f, grid, speed, method):
+    def _tool_chain(self, tool, f, speed, method):
+        """(16, 2n) two-end family rows of the tool's segments joined end to end
+        (``spindle_chain.two_end_chain``), kept in the tool LRU."""
         secs = tuple(section_of(seg, self._material(seg)) for seg in tool.segments)
-        key = ("chain", secs, speed, grid, method)
+        key = ("chain", secs, speed, self._grid_key(f), method)
         hit = self._seg_cache.get(key)
         if hit is not None:
             self._seg_cache.move_to_end(key)
-            return hit
+            return hit[0]
         prepare_sections(list(secs), 2.0 * np.pi * f, speed * RPM_TO_RAD_S, method)
-        blocks = [self._tool_segment(seg, f, grid, speed, method) for seg in tool.segments]
-        Cf, Cb = blocks[0]
-        same = Cf is Cb
-        for Hf, Hb in blocks[1:]:
-            Cf = couple_family_t(Cf, Hf, symmetric=True)  # family blocks are symmetric
-            Cb = Cf if same else couple_family_t(Cb, Hb, symmetric=True)
-        out = (Cf, Cb)
-        if len(blocks) > 1:
-            self._remember(key, out)
-        return out
+        n = f.size
+        buf = scratch("assembly-segment", (32 * n,))
+        C = two_end_chain(lambda i: self._family_rows(tool.segments[i], f, speed, method, buf),
+                          len(secs), 2 * n, np.empty((16, 2 * n), dtype=complex))
+        self._remember(key, (C,))
+        return C
 
     def _remember(self, key, blocks):
         nbytes = _nbytes(blocks)
+        for h in blocks:
+            h.setflags(write=False)
         if nbytes <= self._seg_cache_limit:
-            for h in blocks:
-                h.setflags(write=False)
             self._seg_cache[key] = blocks
             self._seg_cache_bytes += nbytes
             while self._seg_cache_bytes > self._seg_cache_limit:

@@ -19,7 +19,7 @@ import threading
 
 import numpy as np
 
-__all__ = ["Station", "chain_free_end", "scratch"]
+__all__ = ["Station", "chain_free_end", "two_end_chain", "scratch"]
 
 _TOL = 1e-2  # as family_coupling._INV2_TOL: relative 2×2 determinant re-solved densely below it
 _LOCAL = threading.local()
@@ -108,11 +108,12 @@ def _entries(st: _State):
     return out
 
 
-def _rank_one(st: _State, dof, d: np.ndarray) -> None:
-    """Diagonal stiffness d (N,) on one DOF (("e", l) free end or ("r", k) retained), eq. 77 for one
-    DOF: R' = R − g v vᵀ, v the DOF's column, g = d / (1 + d v_dof). The column itself becomes
-    v / (1 + d v_dof), so no entry has to be copied before it is updated."""
-    ent = _entries(st)
+def _rank_one(st: _State, dof, d: np.ndarray, sl: slice) -> None:
+    """Diagonal stiffness d (n,) on one DOF (("e", l) free end or ("r", k) retained) of the family
+    whose rows are the slice sl, eq. 77 for one DOF: R' = R − g v vᵀ, v the DOF's column, g = d /
+    (1 + d v_dof). The column itself becomes v / (1 + d v_dof), so no entry has to be copied before
+    it is updated; the other family's half is untouched."""
+    ent = [(x, y, row[sl]) for x, y, row in _entries(st)]
     col = {}
     for x, y, row in ent:
         if x == dof:
@@ -136,6 +137,27 @@ def _rank_one(st: _State, dof, d: np.ndarray) -> None:
         v *= q
 
 
+def _invert_in_place(det: np.ndarray, p: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """det <- 1/det (complex (N,), by its real and imaginary parts: a complex division costs
+    several multiplications); returns the mask of determinants that cancel, |det| <= 2 tol |p|
+    with p = a d (the caller re-solves those densely). f: real scratch of 2N."""
+    f1, f2 = f[:det.size], f[det.size:]
+    dr, di = det.real, det.imag
+    np.multiply(dr, dr, out=f1)
+    np.multiply(di, di, out=f2)
+    f1 += f2  # |det|²
+    np.multiply(p.real, p.real, out=f2)
+    bad = np.multiply(p.imag, p.imag)
+    bad += f2
+    bad *= (2.0 * _TOL) ** 2
+    bad = bad >= f1
+    np.divide(1.0, f1, out=f1)
+    dr *= f1
+    np.negative(f1, out=f1)
+    di *= f1
+    return bad
+
+
 def _couple(st: _State, h: np.ndarray, cj, ws: np.ndarray) -> None:
     """Couple a segment (rows h (16, N): its family block, entry (i, j) in row 4i + j, symmetric)
     to the free end (eqs. 67–70): S = E + H11 (+ joint compliance), E' = H22 − H21 S⁻¹ H12,
@@ -151,12 +173,10 @@ def _couple(st: _State, h: np.ndarray, cj, ws: np.ndarray) -> None:
     np.multiply(a, d, out=p)
     np.multiply(b, b, out=t)
     np.subtract(p, t, out=det)
-    bad = np.abs(det) <= _TOL * (np.abs(p) + np.abs(t))
-    ib = np.flatnonzero(bad)
+    ib = np.flatnonzero(_invert_in_place(det, p, ws[10].view(float)))
     if ib.size:
         saved = (a[ib], b[ib], d[ib], [[x[ib] for x in c] for c in st.c],
                  [[st.p[k][j][ib] for j in range(len(st.c))] for k in range(len(st.c))])
-    np.divide(1.0, det, out=det)
     Sa, nb, Sd = p, b, a  # S = [[Sa, −nb], [−nb, Sd]]
     np.multiply(d, det, out=Sa)
     np.multiply(b, det, out=nb)
@@ -175,7 +195,7 @@ def _couple(st: _State, h: np.ndarray, cj, ws: np.ndarray) -> None:
         np.subtract(hh, o, out=o)  # E' = H22 − H21 X
     K = len(st.c)
     if K:
-        Y = [(ws[10 + 2 * k], ws[11 + 2 * k]) for k in range(K)]
+        Y = [(ws[11 + 2 * k], ws[12 + 2 * k]) for k in range(K)]
         for (y0, y1), (c0, c1) in zip(Y, st.c):  # Y = C S
             np.multiply(c0, Sa, out=y0)
             np.multiply(c1, nb, out=t)
@@ -244,8 +264,7 @@ def chain_free_end(piece_rows, stations, joints, n: int, out: np.ndarray | None 
     N = 2 * n
     deferred = {(s, i) for s, st in enumerate(stations) if st is not None for i in st.deferred_dofs()}
     keep = {(s, i % 2) for s, i in deferred}
-    ws = scratch("chain-work", (10 + 2 * max(1, len(keep)), N))
-    fam_row = scratch("chain-family-row", (N,))
+    ws = scratch("chain-work", (11 + 2 * max(1, len(keep)), N))
     h = piece_rows(0)
     st = _State(N, 2 + len(keep))
     for r, src in zip(st.e, (h[10], h[11], h[15])):
@@ -255,7 +274,7 @@ def chain_free_end(piece_rows, stations, joints, n: int, out: np.ndarray | None 
     st.retain((0, 1), (h[6], h[7]), [h[1]], h[5])
     s0 = stations[0]
     for i, d in (s0.diag if s0 is not None else ()):
-        _rank_one(st, ("r", i % 2), _family_row(d, i, n, fam_row))
+        _rank_one(st, ("r", i % 2), d, _half(i, n))
     st.drop(keep)
     for s in range(1, n_pieces + 1):
         if s > 1:
@@ -267,18 +286,41 @@ def chain_free_end(piece_rows, stations, joints, n: int, out: np.ndarray | None 
         if sta is None:
             continue
         for i, d in sta.diag:
-            _rank_one(st, ("e", i % 2), _family_row(d, i, n, fam_row))
+            _rank_one(st, ("e", i % 2), d, _half(i, n))
         for l in sorted({i % 2 for i in sta.deferred_dofs()}):
             st.retain((s, l), (st.E(l, 0), st.E(l, 1)), [c[l] for c in st.c], st.E(l, l))
     return _final(st, stations, n, np.empty((4, 4, n), dtype=complex) if out is None else out)
 
 
-def _family_row(d, i, n, out):
-    """Diagonal stiffness d (n,) of family i // 2 as an (2n,) row ``out``, zero in the other family."""
-    fam = i // 2
-    out[:] = 0.0
-    out[fam * n:(fam + 1) * n] = d
+def two_end_chain(piece_rows, n_pieces: int, N: int, out: np.ndarray) -> np.ndarray:
+    """Two-end receptance of a chain of segments rigidly joined end to end, both families at once:
+    piece_rows as for ``chain_free_end`` (rows (16, N)), result into out (16, N) in the same layout
+    (entry (i, j) of the 4×4 family block [U1, Ψ1, U2, Ψ2] in row 4i + j). The first piece's end 1
+    is carried as two retained DOFs, so this is chain_free_end's coupling step with nothing else."""
+    h = piece_rows(0)
+    if n_pieces == 1:
+        out[:] = h
+        return out
+    ws = scratch("chain-work", (15, N))
+    st = _State(N, 2)
+    for r, src in zip(st.e, (h[10], h[11], h[15])):
+        r[:] = src
+    st.retain((0, 0), (h[2], h[3]), [], h[0])
+    st.retain((0, 1), (h[6], h[7]), [h[1]], h[5])
+    for i in range(1, n_pieces):
+        _couple(st, piece_rows(i), None, ws)
+    (c00, c01), (c10, c11) = st.c
+    for rows, src in (((0,), st.p[0][0]), ((1, 4), st.p[0][1]), ((5,), st.p[1][1]),
+                      ((2, 8), c00), ((3, 12), c01), ((6, 9), c10), ((7, 13), c11),
+                      ((10,), st.e[0]), ((11, 14), st.e[1]), ((15,), st.e[2])):
+        for r in rows:
+            out[r] = src
     return out
+
+
+def _half(i: int, n: int) -> slice:
+    """The rows' slice of family i // 2 (DOF index i in family coordinates)."""
+    return slice((i // 2) * n, (i // 2 + 1) * n)
 
 
 def _final(st: _State, stations, n, R: np.ndarray) -> np.ndarray:
@@ -312,43 +354,52 @@ def _final(st: _State, stations, n, R: np.ndarray) -> np.ndarray:
         if sta is not None:
             for i, j, d in sta.off:
                 D[dofs.index((s, i))][dofs.index((s, j))] = d
-    work = scratch("chain-final", (2 * K * (K + 4) + 1, n))
+    work = scratch("chain-final", (K * (K + 4) + 1, n))
     A = work[:K * K].reshape(K, K, n)
     X = work[K * K:K * (K + 4)].reshape(K, 4, n)
-    A0 = work[K * (K + 4):K * (2 * K + 4)].reshape(K, K, n)
-    X0 = work[K * (2 * K + 4):2 * K * (K + 4)].reshape(K, 4, n)
     t = work[-1]
-    A[:] = 0.0
-    X[:] = 0.0
     _sparse_mm(D, Rbb, A, t)
     for k in range(K):
         A[k, k] += 1.0
     _sparse_mm(D, Rbt, X, t)
-    A0[:], X0[:] = A, X
-    _solve_in_place(A, X, A0, X0, t)
+
+    def originals(ib):  # A and X at the frequencies ib, for the pivoted re-solve
+        sub = lambda M: [[None if x is None else x[ib] for x in row] for row in M]  # noqa: E731
+        A0 = _sparse_mm(sub(D), sub(Rbb), np.empty((K, K, ib.size), dtype=complex), t[:ib.size])
+        A0[range(K), range(K)] += 1.0
+        return A0, _sparse_mm(sub(D), sub(Rbt), np.empty((K, 4, ib.size), dtype=complex), t[:ib.size])
+
+    _solve_in_place(A, X, originals, t)
     Rtb = [[Rbt[k][j] for k in range(K)] for j in range(4)]
     np.negative(X, out=X)
-    return _sparse_mm(Rtb, X, R, t)
+    return _sparse_mm(Rtb, X, R, t, accumulate=True)
 
 
-def _sparse_mm(A, B, out, t):
-    """out += A B per frequency, A and B nested lists (or arrays) of (n,) rows with None for
-    structural zeros; out (k, m, n); t an (n,) scratch row."""
+def _sparse_mm(A, B, out, t, accumulate=False):
+    """out = A B (or out += A B) per frequency, A and B nested lists (or arrays) of (n,) rows with
+    None for structural zeros; out (k, m, n); t an (n,) scratch row."""
     for i, Ai in enumerate(A):
         for j in range(out.shape[1]):
             o = out[i, j]
+            first = not accumulate
             for a, Bk in zip(Ai, B):
                 b = Bk[j]
                 if a is not None and b is not None:
-                    np.multiply(a, b, out=t)
-                    o += t
+                    if first:
+                        np.multiply(a, b, out=o)
+                        first = False
+                    else:
+                        np.multiply(a, b, out=t)
+                        o += t
+            if first:
+                o[:] = 0.0
     return out
 
 
-def _solve_in_place(A, X, A0, X0, t, pivot_tol=1e-10):
+def _solve_in_place(A, X, originals, t, pivot_tol=1e-10):
     """X <- A⁻¹ X per frequency (A (k, k, n) is overwritten), LU without row exchanges as
-    batched.solve; frequencies with a relatively tiny pivot are re-solved from the copies A0, X0
-    with numpy's pivoted solve."""
+    batched.solve; frequencies with a relatively tiny pivot are re-solved with numpy's pivoted
+    solve on originals(indices) -> (A, X) there."""
     k, m, n = A.shape[0], X.shape[1], A.shape[2]
     bad = np.zeros(n, dtype=bool)
     for c in range(k):
@@ -370,6 +421,7 @@ def _solve_in_place(A, X, A0, X0, t, pivot_tol=1e-10):
                 np.multiply(A[c, l], X[l, j], out=t)
                 acc -= t
             acc *= A[c, c]
-    if np.any(bad):
-        X[:, :, bad] = np.moveaxis(np.linalg.solve(np.moveaxis(A0[:, :, bad], -1, 0),
-                                                   np.moveaxis(X0[:, :, bad], -1, 0)), 0, -1)
+    ib = np.flatnonzero(bad)
+    if ib.size:
+        A0, X0 = originals(ib)
+        X[:, :, ib] = np.moveaxis(np.linalg.solve(np.moveaxis(A0, -1, 0), np.moveaxis(X0, -1, 0)), 0, -1)
