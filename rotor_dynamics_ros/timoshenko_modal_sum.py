@@ -233,24 +233,41 @@ def _combine(terms, n, same, out=None):
     """Σ shapes.T g as one matrix product over (terms × frequency), both whirl families at once:
     (H_f, H_b), each (4, 4, n), frequency last (views of one (16, 2, n) result). out: optional
     flat complex buffer of ≥ 32 n entries to hold the result (a caller that does not keep it)."""
-    P = np.ascontiguousarray(np.concatenate([s for s, _, _ in terms]).T.astype(complex))  # (16, M)
-    m = P.shape[1]
+    S = np.concatenate([s for s, _, _ in terms])  # (M, 16)
+    m, k = S.shape[0], (n if same else 2 * n)
+    starts = np.cumsum([0] + [s.shape[0] for s, _, _ in terms])
+    cx = [(r, s.shape[0]) for r, (s, _, _) in zip(starts, terms) if np.iscomplexobj(s)]
+    mc = sum(q for _, q in cx)
+    real = 3 * mc <= m  # mostly real shapes (all at Ω = 0 and undamped): see below
+    G = _scratch(m + mc * real, k)
     if same:
-        G = _scratch(m, n)
-        o = None if out is None else out[:16 * n].reshape(16, n)
-        Hf = np.matmul(P, np.concatenate([gf for _, gf, _ in terms], out=G), out=o).reshape(4, 4, n)
-        return Hf, Hf
-    G = _scratch(m, 2 * n).reshape(m, 2, n)
-    r = 0
-    for _, gf, gb in terms:
-        k = gf.shape[0]
-        if isinstance(gf, (_Poles, _Tail)):
-            gf.fill(G[r:r + k, 0], G[r:r + k, 1])
-        else:
-            G[r:r + k, 0], G[r:r + k, 1] = gf, gb
-        r += k
-    o = None if out is None else out[:32 * n].reshape(16, 2 * n)
-    H = np.matmul(P, G.reshape(m, 2 * n), out=o).reshape(16, 2, n)
+        np.concatenate([gf for _, gf, _ in terms], out=G[:m])
+    else:
+        Gw = G[:m].reshape(m, 2, n)
+        for r, (_, gf, gb) in zip(starts, terms):
+            q = gf.shape[0]
+            if isinstance(gf, (_Poles, _Tail)):
+                gf.fill(Gw[r:r + q, 0], Gw[r:r + q, 1])
+            else:
+                Gw[r:r + q, 0], Gw[r:r + q, 1] = gf, gb
+    o = None if out is None else out[:16 * k].reshape(16, k)
+    if real:
+        # Σ Sᵀ g = [Re S | Im S_c]ᵀ [g ; i g_c] (S_c the complex shapes' rows, damped families):
+        # one real product on the interleaved (re, im) views, half the work of a complex one for
+        # the real rows (rigid body, tail, undamped modes)
+        A = np.empty((16, m + mc))
+        A[:, :m] = S.real.T
+        j = m
+        for r, q in cx:
+            np.multiply(G[r:r + q], 1j, out=G[j:j + q])
+            A[:, j:j + q] = S[r:r + q].imag.T
+            j += q
+        H = np.matmul(A, G.view(float), out=None if o is None else o.view(float)).view(complex)
+    else:
+        H = np.matmul(np.ascontiguousarray(S.T.astype(complex)), G, out=o)
+    if same:
+        return (H.reshape(4, 4, n),) * 2
+    H = H.reshape(16, 2, n)
     return H[:, 0].reshape(4, 4, n), H[:, 1].reshape(4, 4, n)
 
 
