@@ -27,7 +27,7 @@ from .checks import check_frequency_hz, check_speed_rpm
 from .bearings import bearing_static_stiffness, bearing_whirl_stiffness_t
 from .coupling import joint_compliance_t
 from .family_coupling import from_family_t, station_from_family, tip_whirl_t, to_family_t
-from .spindle_chain import Station, chain_free_end, scratch, two_end_chain
+from .spindle_chain import Station, SymmetricRows, chain_free_end, scratch, two_end_chain
 from .timoshenko import (RPM_TO_RAD_S, prepare_sections, section_of, segment_static_stiffness,
                          segment_whirl_t)
 
@@ -114,6 +114,7 @@ class Assembly:
         self.cache_size = int(cache_size)
         self._cache: OrderedDict = OrderedDict()
         self._seg_cache: OrderedDict = OrderedDict()
+        self._sym_cache: dict = {}
         self._seg_cache_limit = int(tool_segment_cache_mb * 2 ** 20)
         self._seg_cache_bytes = 0
         self._stats = dict(spindle_builds=0, cache_hits=0, cache_misses=0, tool_couplings=0)
@@ -222,13 +223,18 @@ class Assembly:
         """Whether every bearing's family-coordinate dynamic stiffness is complex-symmetric at this
         speed (no cross terms, or kxy = −kyx when spinning), so that the base receptance is
         symmetric too (reciprocity; segments and isotropic joints always are) and the couplings
-        may skip the transposed products (``tip_whirl_t(symmetric=True)``)."""
-        for st in self._stations:
-            if st:
-                D = bearing_whirl_stiffness_t(st, [1.0], speed)[0][:, :, 0]
-                if not np.allclose(D, D.T, rtol=1e-13, atol=0.0):
-                    return False
-        return True
+        may skip the transposed products (``tip_whirl_t(symmetric=True)``). Kept per speed."""
+        hit = self._sym_cache.get(speed)
+        if hit is None:
+            hit = True
+            for st in self._stations:
+                if st:
+                    D = bearing_whirl_stiffness_t(st, [1.0], speed)[0][:, :, 0]
+                    hit = hit and bool(np.allclose(D, D.T, rtol=1e-13, atol=0.0))
+            if len(self._sym_cache) > 4 * self.cache_size:
+                self._sym_cache.clear()
+            self._sym_cache[speed] = hit
+        return hit
 
     def _build_dynamic(self, speed, f, method, out=None):
         """(4, 4, n) whirl-coordinate receptance at the holder free end, f > 0.
@@ -292,7 +298,7 @@ class Assembly:
         f = check_frequency_hz(frequency_hz)
         method = self._method(method)
         base = self._base(speed, f, method)
-        R = np.empty((4, 4, f.size), dtype=complex)
+        R = scratch("assembly-tip", (4, 4, f.size))  # family coordinates, converted below
         pos = f > 0
         if np.all(pos):
             R = self._couple_tool(base, tool, f, speed, method, out=R)
@@ -315,13 +321,13 @@ class Assembly:
         (cached per tool geometry and speed), then coupled to the cached base once."""
         n = f.size
         C = self._tool_chain(tool, f, speed, method)
-        Cf, Cb = C[:, :n].reshape(4, 4, n), C[:, n:].reshape(4, 4, n)
+        Cf, Cb = SymmetricRows(C[:, :n]), SymmetricRows(C[:, n:])
         Cj = None if tool.joint is None else joint_compliance_t(tool.joint, f)
         return tip_whirl_t(base, Cf, Cb, Cj, out=out, symmetric=self._symmetric(speed))
 
     def _tool_chain(self, tool, f, speed, method):
-        """(16, 2n) two-end family rows of the tool's segments joined end to end
-        (``spindle_chain.two_end_chain``), kept in the tool LRU."""
+        """(10, 2n) two-end family rows (``spindle_chain.SymmetricRows`` layout) of the tool's
+        segments joined end to end (``spindle_chain.two_end_chain``), kept in the tool LRU."""
         secs = tuple(section_of(seg, self._material(seg)) for seg in tool.segments)
         key = ("chain", secs, speed, self._grid_key(f), method)
         hit = self._seg_cache.get(key)
@@ -332,7 +338,7 @@ class Assembly:
         n = f.size
         buf = scratch("assembly-segment", (32 * n,))
         C = two_end_chain(lambda i: self._family_rows(tool.segments[i], f, speed, method, buf),
-                          len(secs), 2 * n, np.empty((16, 2 * n), dtype=complex))
+                          len(secs), 2 * n, np.empty((10, 2 * n), dtype=complex))
         self._remember(key, (C,))
         return C
 

@@ -178,7 +178,8 @@ def tip_whirl_t(R: np.ndarray, Hf: np.ndarray, Hb: np.ndarray, Cj: np.ndarray | 
                 isotropic: bool = False, out: np.ndarray | None = None,
                 symmetric: bool = False) -> np.ndarray:
     """tip_t in family coordinates: R (4, 4, n) the base's free-end receptance (``to_family_t``
-    order), the segment's family blocks Hf, Hb (4, 4, n) on [U1, Ψ1, U2, Ψ2], an isotropic joint
+    order), the segment's family blocks Hf, Hb (4, 4, n) on [U1, Ψ1, U2, Ψ2] (or anything whose
+    [i, j] is entry (i, j)'s (n,) row, e.g. spindle_chain.SymmetricRows), an isotropic joint
     compliance Cj (4, 4, n, diagonal) or None. Returns B22 − B21 (R + B11 + Cj)⁻¹ B12, (4, 4, n).
 
     The segment's blocks are family-diagonal, so the 4×4 inverse is done by 2×2 blocks (Schur
@@ -271,8 +272,10 @@ def tip_whirl_t(R: np.ndarray, Hf: np.ndarray, Hb: np.ndarray, Cj: np.ndarray | 
     if np.any(bad):  # near-singular block: the dense, pivoted solve at those frequencies
         B11, B12, B21, B22 = (np.zeros((4, 4, int(bad.sum())), dtype=complex) for _ in range(4))
         for blk, (r, c) in ((B11, (0, 0)), (B12, (0, 2)), (B21, (2, 0)), (B22, (2, 2))):
-            blk[:2, :2] = Hf[r:r + 2, c:c + 2][:, :, bad]
-            blk[2:, 2:] = Hb[r:r + 2, c:c + 2][:, :, bad]
+            for i in range(2):  # entry by entry: Hf, Hb may be spindle_chain.SymmetricRows
+                for j in range(2):
+                    blk[i, j] = Hf[r + i, c + j][bad]
+                    blk[2 + i, 2 + j] = Hb[r + i, c + j][bad]
         S = R[:, :, bad] + B11 + (0.0 if Cj is None else Cj[:, :, bad])
         X = np.moveaxis(np.linalg.solve(np.moveaxis(S, -1, 0), np.moveaxis(B12, -1, 0)), 0, -1)
         out[:, :, bad] = B22 - bt.mm(B21, X)

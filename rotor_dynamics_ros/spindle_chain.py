@@ -19,7 +19,7 @@ import threading
 
 import numpy as np
 
-__all__ = ["Station", "chain_free_end", "two_end_chain", "scratch"]
+__all__ = ["Station", "chain_free_end", "two_end_chain", "SymmetricRows", "scratch"]
 
 _TOL = 1e-2  # as family_coupling._INV2_TOL: relative 2×2 determinant re-solved densely below it
 _LOCAL = threading.local()
@@ -34,7 +34,7 @@ def scratch(name: str, shape) -> np.ndarray:
         bufs = _LOCAL.bufs = {}
     size = int(np.prod(shape))
     b = bufs.get(name)
-    if b is None or b.size < size or b.size > 4 * size:
+    if b is None or b.size < size:  # grows to the largest use, never shrinks
         b = bufs[name] = np.empty(size, dtype=complex)
     return b[:size].reshape(shape)
 
@@ -292,14 +292,36 @@ def chain_free_end(piece_rows, stations, joints, n: int, out: np.ndarray | None 
     return _final(st, stations, n, np.empty((4, 4, n), dtype=complex) if out is None else out)
 
 
+# a symmetric 4×4 block stored as its 10 distinct entries, upper triangle row by row
+_UPPER = [(i, j) for i in range(4) for j in range(i, 4)]
+_SYM = [[_UPPER.index((min(i, j), max(i, j))) for j in range(4)] for i in range(4)]
+_FULL_TO_UPPER = [4 * i + j for i, j in _UPPER]
+
+
+class SymmetricRows:
+    """A complex-symmetric 4×4 block per frequency held as its 10 distinct rows (10, n), upper
+    triangle row by row; ``A[i, j]`` is the (n,) row of entry (i, j) (a view), any other index
+    gives the dense (4, 4, n) array's. For family_coupling.tip_whirl_t, which reads entries."""
+
+    __slots__ = ("rows",)
+
+    def __init__(self, rows: np.ndarray):
+        self.rows = rows
+
+    def __getitem__(self, key):
+        if isinstance(key, tuple) and len(key) == 2 and all(isinstance(k, int) for k in key):
+            return self.rows[_SYM[key[0]][key[1]]]
+        return self.rows[np.array(_SYM)].reshape(4, 4, -1)[key]
+
+
 def two_end_chain(piece_rows, n_pieces: int, N: int, out: np.ndarray) -> np.ndarray:
     """Two-end receptance of a chain of segments rigidly joined end to end, both families at once:
-    piece_rows as for ``chain_free_end`` (rows (16, N)), result into out (16, N) in the same layout
-    (entry (i, j) of the 4×4 family block [U1, Ψ1, U2, Ψ2] in row 4i + j). The first piece's end 1
-    is carried as two retained DOFs, so this is chain_free_end's coupling step with nothing else."""
+    piece_rows as for ``chain_free_end`` (rows (16, N)); the result, symmetric, into out (10, N) as
+    ``SymmetricRows`` rows of the 4×4 family block [U1, Ψ1, U2, Ψ2]. The first piece's end 1 is
+    carried as two retained DOFs, so this is chain_free_end's coupling step with nothing else."""
     h = piece_rows(0)
     if n_pieces == 1:
-        out[:] = h
+        out[:] = h[_FULL_TO_UPPER]
         return out
     ws = scratch("chain-work", (15, N))
     st = _State(N, 2)
@@ -310,11 +332,10 @@ def two_end_chain(piece_rows, n_pieces: int, N: int, out: np.ndarray) -> np.ndar
     for i in range(1, n_pieces):
         _couple(st, piece_rows(i), None, ws)
     (c00, c01), (c10, c11) = st.c
-    for rows, src in (((0,), st.p[0][0]), ((1, 4), st.p[0][1]), ((5,), st.p[1][1]),
-                      ((2, 8), c00), ((3, 12), c01), ((6, 9), c10), ((7, 13), c11),
-                      ((10,), st.e[0]), ((11, 14), st.e[1]), ((15,), st.e[2])):
-        for r in rows:
-            out[r] = src
+    for (i, j), src in (((0, 0), st.p[0][0]), ((0, 1), st.p[0][1]), ((1, 1), st.p[1][1]),
+                        ((0, 2), c00), ((0, 3), c01), ((1, 2), c10), ((1, 3), c11),
+                        ((2, 2), st.e[0]), ((2, 3), st.e[1]), ((3, 3), st.e[2])):
+        out[_SYM[i][j]] = src
     return out
 
 
