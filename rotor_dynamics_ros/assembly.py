@@ -27,7 +27,8 @@ from .checks import check_frequency_hz, check_speed_rpm
 from .bearings import bearing_static_stiffness, bearing_whirl_stiffness_t
 from .coupling import joint_compliance_t
 from .family_coupling import from_family_t, station_from_family, tip_whirl_t, to_family_t
-from .spindle_chain import Station, SymmetricRows, chain_free_end, scratch, two_end_chain
+from .spindle_chain import UPPER_ROWS, Station, SymmetricRows, chain_free_end, scratch, two_end_chain
+from .timoshenko_modal_sum import modal_family_rows
 from .timoshenko import (RPM_TO_RAD_S, prepare_sections, section_of, segment_static_stiffness,
                          segment_whirl_t)
 
@@ -210,14 +211,20 @@ class Assembly:
                          speed)
 
     def _family_rows(self, seg, f, speed, method, buf):
-        """The segment's two family blocks as rows (16, 2n), [H_f | H_b] per entry of the 4×4
-        [U1, Ψ1, U2, Ψ2] block (``spindle_chain``), in ``buf`` (≥ 32 n) where the modal sum can
-        write them straight there."""
+        """The segment's two family blocks as their 10 distinct rows (``spindle_chain.SymmetricRows``
+        layout) over both families, (10, 2n) [family 0 | family 1] in the order of the family
+        coordinates (``_in_order``); the analytical sum writes them straight into ``buf`` (≥ 32 n)."""
         n = f.size
+        if method == "analytical":
+            sec = section_of(seg, self._material(seg))
+            H = modal_family_rows(sec, 2.0 * np.pi * f, speed * RPM_TO_RAD_S, UPPER_ROWS, buf)
+            if speed > 0:
+                return H
+            if speed == 0:
+                return np.concatenate([H, H], axis=1)
+            return np.concatenate([H[:, n:], H[:, :n]], axis=1)
         Hf, Hb = self._segment(seg, f, speed, method, buf)
-        if Hf is not Hb and speed > 0 and np.shares_memory(Hf, buf):
-            return buf[:32 * n].reshape(16, 2 * n)  # already [H_f | H_b] per entry
-        return np.concatenate([Hf.reshape(16, n), Hb.reshape(16, n)], axis=1)
+        return np.concatenate([Hf.reshape(16, n)[list(UPPER_ROWS)], Hb.reshape(16, n)[list(UPPER_ROWS)]], axis=1)
 
     def _symmetric(self, speed) -> bool:
         """Whether every bearing's family-coordinate dynamic stiffness is complex-symmetric at this

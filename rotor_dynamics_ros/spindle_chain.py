@@ -19,10 +19,23 @@ import threading
 
 import numpy as np
 
-__all__ = ["Station", "chain_free_end", "two_end_chain", "SymmetricRows", "scratch"]
+__all__ = ["Station", "chain_free_end", "two_end_chain", "SymmetricRows", "UPPER_ROWS", "scratch"]
 
 _TOL = 1e-2  # as family_coupling._INV2_TOL: relative 2×2 determinant re-solved densely below it
 _LOCAL = threading.local()
+# a symmetric 4×4 block stored as its 10 distinct entries, upper triangle row by row
+_UPPER = [(i, j) for i in range(4) for j in range(i, 4)]
+_SYM = [[_UPPER.index((min(i, j), max(i, j))) for j in range(4)] for i in range(4)]
+_FULL_TO_UPPER = [4 * i + j for i, j in _UPPER]
+UPPER_ROWS = tuple(_FULL_TO_UPPER)  # rows of a (16, N) block that the (10, N) layout keeps
+
+
+def _as16(h):
+    """Piece rows (16, N) or their symmetric (10, N) ``SymmetricRows`` layout, indexable as
+    h[4i + j] -> entry (i, j)'s row."""
+    if len(h) == 16:
+        return h
+    return [h[_SYM[k // 4][k % 4]] for k in range(16)]
 
 
 def scratch(name: str, shape) -> np.ndarray:
@@ -161,7 +174,9 @@ def _invert_in_place(det: np.ndarray, p: np.ndarray, f: np.ndarray) -> np.ndarra
 def _couple(st: _State, h: np.ndarray, cj, ws: np.ndarray) -> None:
     """Couple a segment (rows h (16, N): its family block, entry (i, j) in row 4i + j, symmetric)
     to the free end (eqs. 67–70): S = E + H11 (+ joint compliance), E' = H22 − H21 S⁻¹ H12,
-    C' = C S⁻¹ H12, P' = P − C S⁻¹ Cᵀ. 2×2 closed form; near-singular S re-solved densely."""
+    C' = C S⁻¹ H12, P' = P − C S⁻¹ Cᵀ. 2×2 closed form; near-singular S re-solved densely.
+    h may also be the symmetric (10, N) layout."""
+    h = _as16(h)
     a, b, d, det, p, t = ws[0], ws[1], ws[2], ws[3], ws[4], ws[5]
     e = st.e
     np.add(e[0], h[0], out=a)
@@ -254,7 +269,8 @@ def _tile(row, n, N):
 def chain_free_end(piece_rows, stations, joints, n: int, out: np.ndarray | None = None) -> np.ndarray:
     """(4, 4, n) receptance at the free end of a chain of segments, in family coordinates.
 
-    piece_rows: callable i -> rows (16, N) of piece i (N = 2n, [family 0 | family 1]; may reuse one
+    piece_rows: callable i -> rows (16, N) or (10, N) (``SymmetricRows`` layout) of piece i
+    (N = 2n, [family 0 | family 1]; may reuse one
     buffer between calls); stations: len(pieces) + 1 ``Station`` or None (station i is the first
     end of piece i, the last one the free end); joints: {i: (ct, cr)} isotropic joint compliances
     (each (n,)) between piece i − 1 and piece i. The bearings' family-coupling parts are added last.
@@ -265,7 +281,7 @@ def chain_free_end(piece_rows, stations, joints, n: int, out: np.ndarray | None 
     deferred = {(s, i) for s, st in enumerate(stations) if st is not None for i in st.deferred_dofs()}
     keep = {(s, i % 2) for s, i in deferred}
     ws = scratch("chain-work", (11 + 2 * max(1, len(keep)), N))
-    h = piece_rows(0)
+    h = _as16(piece_rows(0))
     st = _State(N, 2 + len(keep))
     for r, src in zip(st.e, (h[10], h[11], h[15])):
         r[:] = src
@@ -292,12 +308,6 @@ def chain_free_end(piece_rows, stations, joints, n: int, out: np.ndarray | None 
     return _final(st, stations, n, np.empty((4, 4, n), dtype=complex) if out is None else out)
 
 
-# a symmetric 4×4 block stored as its 10 distinct entries, upper triangle row by row
-_UPPER = [(i, j) for i in range(4) for j in range(i, 4)]
-_SYM = [[_UPPER.index((min(i, j), max(i, j))) for j in range(4)] for i in range(4)]
-_FULL_TO_UPPER = [4 * i + j for i, j in _UPPER]
-
-
 class SymmetricRows:
     """A complex-symmetric 4×4 block per frequency held as its 10 distinct rows (10, n), upper
     triangle row by row; ``A[i, j]`` is the (n,) row of entry (i, j) (a view), any other index
@@ -321,8 +331,9 @@ def two_end_chain(piece_rows, n_pieces: int, N: int, out: np.ndarray) -> np.ndar
     carried as two retained DOFs, so this is chain_free_end's coupling step with nothing else."""
     h = piece_rows(0)
     if n_pieces == 1:
-        out[:] = h[_FULL_TO_UPPER]
+        out[:] = h if len(h) == 10 else h[_FULL_TO_UPPER]
         return out
+    h = _as16(h)
     ws = scratch("chain-work", (15, N))
     st = _State(N, 2)
     for r, src in zip(st.e, (h[10], h[11], h[15])):

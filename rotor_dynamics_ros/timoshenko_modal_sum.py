@@ -229,10 +229,12 @@ def _scratch(m, k):
     return buf[:m * k].reshape(m, k)  # contiguous, so reshapes stay views
 
 
-def _combine(terms, n, same, out=None):
+def _combine(terms, n, same, out=None, rows=None):
     """Σ shapes.T g as one matrix product over (terms × frequency), both whirl families at once:
     (H_f, H_b), each (4, 4, n), frequency last (views of one (16, 2, n) result). out: optional
-    flat complex buffer of ≥ 32 n entries to hold the result (a caller that does not keep it)."""
+    flat complex buffer of ≥ 32 n entries to hold the result (a caller that does not keep it).
+    rows: only these entries (indices 4i + j of the 4×4) as one (len(rows), 2n) array
+    [H_f | H_b] (n columns at Ω = 0), e.g. the 10 distinct ones of the symmetric block."""
     S = np.concatenate([s for s, _, _ in terms])  # (M, 16)
     m, k = S.shape[0], (n if same else 2 * n)
     starts = np.cumsum([0] + [s.shape[0] for s, _, _ in terms])
@@ -250,21 +252,26 @@ def _combine(terms, n, same, out=None):
                 gf.fill(Gw[r:r + q, 0], Gw[r:r + q, 1])
             else:
                 Gw[r:r + q, 0], Gw[r:r + q, 1] = gf, gb
-    o = None if out is None else out[:16 * k].reshape(16, k)
+    r_out = 16 if rows is None else len(rows)
+    o = None if out is None else out[:r_out * k].reshape(r_out, k)
     if real:
         # Σ Sᵀ g = [Re S | Im S_c]ᵀ [g ; i g_c] (S_c the complex shapes' rows, damped families):
         # one real product on the interleaved (re, im) views, half the work of a complex one for
         # the real rows (rigid body, tail, undamped modes)
-        A = np.empty((16, m + mc))
-        A[:, :m] = S.real.T
+        A = np.empty((r_out, m + mc))
+        St = S.T if rows is None else S.T[list(rows)]
+        A[:, :m] = St.real
         j = m
         for r, q in cx:
             np.multiply(G[r:r + q], 1j, out=G[j:j + q])
-            A[:, j:j + q] = S[r:r + q].imag.T
+            A[:, j:j + q] = St[:, r:r + q].imag
             j += q
         H = np.matmul(A, G.view(float), out=None if o is None else o.view(float)).view(complex)
     else:
-        H = np.matmul(np.ascontiguousarray(S.T.astype(complex)), G, out=o)
+        St = S.T if rows is None else S.T[list(rows)]
+        H = np.matmul(np.ascontiguousarray(St.astype(complex)), G, out=o)
+    if rows is not None:
+        return H
     if same:
         return (H.reshape(4, 4, n),) * 2
     H = H.reshape(16, 2, n)
@@ -278,6 +285,18 @@ def modal_whirl(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi: float,
     At Ω = 0 both are the same array. out: see ``_combine``."""
     terms, same = _whirl_terms(sec, w, Omega, n_modes, w_hi, residual)
     return _combine(terms, w.size, same, out)
+
+
+def modal_family_rows(sec: Section, w: np.ndarray, Omega: float, rows, out=None) -> np.ndarray:
+    """The analytical segment receptance (default truncation and residual, as
+    timoshenko.segment_whirl_t) as the entries ``rows`` (indices 4i + j of the 4×4 family block)
+    of both families, (len(rows), 2n) [H_f | H_b] (n columns at Ω = 0, where the two are equal);
+    w (n,) > 0 rad/s, Omega rad/s; out: optional flat complex buffer."""
+    from .timoshenko import _W_HI_FACTOR
+
+    w_hi = max(_W_HI_FACTOR * float(w.max()), 2.0 * np.pi * 2000.0)
+    terms, same = _whirl_terms(sec, w, Omega, None, w_hi, True)
+    return _combine(terms, w.size, same, out, rows)
 
 
 def modal_blocks(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi: float, residual: bool):
