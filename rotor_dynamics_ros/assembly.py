@@ -27,7 +27,8 @@ from .checks import check_frequency_hz, check_speed_rpm
 from .bearings import bearing_static_stiffness, bearing_whirl_stiffness_t
 from .coupling import joint_compliance_t
 from .family_coupling import from_family_t, station_from_family, tip_whirl_t, to_family_t
-from .spindle_chain import UPPER_ROWS, Station, SymmetricRows, chain_free_end, scratch, two_end_chain
+from .chain_step import UPPER_ROWS, SymmetricRows, scratch
+from .spindle_chain import Station, chain_free_end, two_end_chain
 from .timoshenko_modal_sum import modal_family_rows
 from .timoshenko import (RPM_TO_RAD_S, prepare_sections, section_of, segment_static_stiffness,
                          segment_whirl_t)
@@ -211,7 +212,7 @@ class Assembly:
                          speed)
 
     def _family_rows(self, seg, f, speed, method, buf):
-        """The segment's two family blocks as their 10 distinct rows (``spindle_chain.SymmetricRows``
+        """The segment's two family blocks as their 10 distinct rows (``chain_step.SymmetricRows``
         layout) over both families, (10, 2n) [family 0 | family 1] in the order of the family
         coordinates (``_in_order``); the analytical sum writes them straight into ``buf`` (≥ 32 n)."""
         n = f.size
@@ -333,7 +334,7 @@ class Assembly:
         return tip_whirl_t(base, Cf, Cb, Cj, out=out, symmetric=self._symmetric(speed))
 
     def _tool_chain(self, tool, f, speed, method):
-        """(10, 2n) two-end family rows (``spindle_chain.SymmetricRows`` layout) of the tool's
+        """(10, 2n) two-end family rows (``chain_step.SymmetricRows`` layout) of the tool's
         segments joined end to end (``spindle_chain.two_end_chain``), kept in the tool LRU."""
         secs = tuple(section_of(seg, self._material(seg)) for seg in tool.segments)
         key = ("chain", secs, speed, self._grid_key(f), method)

@@ -179,7 +179,7 @@ def tip_whirl_t(R: np.ndarray, Hf: np.ndarray, Hb: np.ndarray, Cj: np.ndarray | 
                 symmetric: bool = False) -> np.ndarray:
     """tip_t in family coordinates: R (4, 4, n) the base's free-end receptance (``to_family_t``
     order), the segment's family blocks Hf, Hb (4, 4, n) on [U1, Ψ1, U2, Ψ2] (or anything whose
-    [i, j] is entry (i, j)'s (n,) row, e.g. spindle_chain.SymmetricRows), an isotropic joint
+    [i, j] is entry (i, j)'s (n,) row, e.g. chain_step.SymmetricRows), an isotropic joint
     compliance Cj (4, 4, n, diagonal) or None. Returns B22 − B21 (R + B11 + Cj)⁻¹ B12, (4, 4, n).
 
     The segment's blocks are family-diagonal, so the 4×4 inverse is done by 2×2 blocks (Schur
@@ -272,7 +272,7 @@ def tip_whirl_t(R: np.ndarray, Hf: np.ndarray, Hb: np.ndarray, Cj: np.ndarray | 
     if np.any(bad):  # near-singular block: the dense, pivoted solve at those frequencies
         B11, B12, B21, B22 = (np.zeros((4, 4, int(bad.sum())), dtype=complex) for _ in range(4))
         for blk, (r, c) in ((B11, (0, 0)), (B12, (0, 2)), (B21, (2, 0)), (B22, (2, 2))):
-            for i in range(2):  # entry by entry: Hf, Hb may be spindle_chain.SymmetricRows
+            for i in range(2):  # entry by entry: Hf, Hb may be chain_step.SymmetricRows
                 for j in range(2):
                     blk[i, j] = Hf[r + i, c + j][bad]
                     blk[2 + i, 2 + j] = Hb[r + i, c + j][bad]

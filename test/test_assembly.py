@@ -293,13 +293,14 @@ def test_chain_dense_fallbacks_agree_with_closed_forms(monkeypatch):
     """Where a 2×2 determinant cancels or an LU pivot is tiny, spindle_chain re-solves those
     frequencies with numpy's pivoted solve. With the thresholds raised so that every frequency
     takes that path, the result is the same as the closed-form path's."""
+    import rotor_dynamics_ros.chain_step as cs
     import rotor_dynamics_ros.spindle_chain as sc
 
     model = load_model(DEFAULT_MODEL_PATH)
     f = GRID[1::5]
     fast = Assembly(model).tool_tip_frf("T1", 31000.0, f).R
     solve = sc._solve_in_place
-    monkeypatch.setattr(sc, "_TOL", 10.0)
+    monkeypatch.setattr(cs, "_TOL", 10.0)
     monkeypatch.setattr(sc, "_solve_in_place", lambda A, X, o, t: solve(A, X, o, t, pivot_tol=10.0))
     dense = Assembly(model).tool_tip_frf("T1", 31000.0, f).R
     assert np.max(np.abs(dense - fast)) < 1e-8 * np.max(np.abs(fast))
