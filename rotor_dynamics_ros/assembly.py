@@ -29,6 +29,7 @@ from .coupling import joint_compliance_t
 from .family_coupling import from_family_t, station_from_family, tip_whirl_t, to_family_t
 from .chain_step import UPPER_ROWS, SymmetricRows, scratch
 from .spindle_chain import Station, chain_free_end, two_end_chain
+from .tip_coupling import tip_symmetric
 from .timoshenko_modal_sum import modal_family_rows
 from .timoshenko import (RPM_TO_RAD_S, prepare_sections, section_of, segment_static_stiffness,
                          segment_whirl_t)
@@ -331,7 +332,9 @@ class Assembly:
         C = self._tool_chain(tool, f, speed, method)
         Cf, Cb = SymmetricRows(C[:, :n]), SymmetricRows(C[:, n:])
         Cj = None if tool.joint is None else joint_compliance_t(tool.joint, f)
-        return tip_whirl_t(base, Cf, Cb, Cj, out=out, symmetric=self._symmetric(speed))
+        if self._symmetric(speed):
+            return tip_symmetric(base, Cf, Cb, Cj, out=out)
+        return tip_whirl_t(base, Cf, Cb, Cj, out=out)
 
     def _tool_chain(self, tool, f, speed, method):
         """(10, 2n) two-end family rows (``chain_step.SymmetricRows`` layout) of the tool's

@@ -169,3 +169,36 @@ def test_symmetric_tip_coupling_equals_station_coupling():
     assert np.max(np.abs(got - ref) / scale) < 1e-9
     assert np.max(np.abs(got - plain) / scale) < 1e-9
     assert np.max(np.abs(ref[0, 2]) / scale) > 1e-3  # the bearing really couples x and y
+
+
+@pytest.mark.parametrize("joint", [False, True])
+def test_schur_tip_coupling_equals_station_coupling(joint, monkeypatch):
+    """tip_coupling.tip_symmetric (Schur complement on the family partition, 2×2 closed forms) on a
+    reciprocal base that mixes the families, with and without an isotropic joint, against the plain
+    4×4 station-order coupling tip_t; then with the cancellation threshold raised so that every
+    frequency takes the dense fallback."""
+    import rotor_dynamics_ros.chain_step as cs
+    from rotor_dynamics_ros.bearings import modify_t
+    from rotor_dynamics_ros.coupling import joint_compliance_t, tip_t
+    from rotor_dynamics_ros.family_coupling import from_family_t, to_family_t
+    from rotor_dynamics_ros.model import Joint
+    from rotor_dynamics_ros.timoshenko import section_of, segment_t, segment_whirl_t
+    from rotor_dynamics_ros.tip_coupling import tip_symmetric
+
+    f = np.linspace(50.0, 4500.0, 300)
+    w, Om = 2 * np.pi * f, 30000.0 * 2 * np.pi / 60
+    sec = section_of(Segment(0.12, 0.05, 0.01), STEEL)
+    B = segment_t(sec, w, Om, "exact")
+    Hf, Hb = segment_whirl_t(sec, w, Om, "exact")
+    base = segment_t(section_of(Segment(0.3, 0.08), STEEL), w, Om, "exact")[4:, 4:]
+    D = np.zeros((2, 2, f.size), dtype=complex)
+    D[0, 0], D[1, 1] = 5.5e7 + 10j * w, 7.5e7 + 10j * w  # bearing on (ux, uy), kx ≠ ky
+    base = modify_t(base, [0, 2], D)
+    Cj = joint_compliance_t(Joint(3e8, 2e6, 30.0, 1.0), f) if joint else None
+    ref = tip_t(base, B, Cj)
+    scale = np.abs(ref).max(axis=(0, 1))
+    got = from_family_t(tip_symmetric(to_family_t(base), Hf, Hb, Cj))
+    assert np.max(np.abs(got - ref) / scale) < 1e-9
+    monkeypatch.setattr(cs, "_TOL", 10.0)
+    dense = from_family_t(tip_symmetric(to_family_t(base), Hf, Hb, Cj))
+    assert np.max(np.abs(dense - ref) / scale) < 1e-9
