@@ -104,11 +104,12 @@ def main(argv=None) -> int:
     # --- tool swap at a cached speed ------------------------------------------------------------
     asm = Assembly(model)
     asm.tool_tip_frf("T1", SPEED, f)  # builds and caches the spindle side at this speed and grid
-    # A tool never seen before (T2 with its shank 1 µm longer each time): its segment receptances are
-    # really computed, as after a real tool change; then swaps between two known tools.
+    # A tool never seen before (T2 with every segment 1 µm longer each time): all its segments'
+    # eigen-solutions and receptances are really computed, as after a real tool change; then swaps
+    # between two known tools.
     t2 = model.tool("T2")
     fresh_tools = (Tool(f"T2_{k}", t2.flutes, t2.diameter,
-                        (replace(t2.segments[0], length=t2.segments[0].length + 1e-6 * k), *t2.segments[1:]))
+                        tuple(replace(s, length=s.length + 1e-6 * k) for s in t2.segments))
                    for k in range(1, 10**6))
     med, best = _time(lambda: asm.tool_tip_frf(next(fresh_tools), SPEED, f), 5 * rep)
     result["tool_swap_s"] = best

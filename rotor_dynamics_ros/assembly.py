@@ -26,7 +26,8 @@ import numpy as np
 from .checks import check_frequency_hz, check_speed_rpm
 from .bearings import bearing_static_stiffness, bearing_whirl_stiffness_t
 from .coupling import joint_compliance_t
-from .family_coupling import from_family_t, station_from_family, tip_whirl_t, to_family_t
+from .family_coupling import (from_family_t, station_from_family, tip_frf_from_family, tip_whirl_t,
+                              to_family_t)
 from .chain_step import UPPER_ROWS, SymmetricRows, scratch
 from .spindle_chain import Station, chain_free_end, two_end_chain
 from .tip_coupling import tip_symmetric
@@ -40,13 +41,33 @@ METHODS = ("analytical", "exact")
 _Z_TOL = 1e-9  # m: a bearing this close to a segment end sits at that end
 
 
+class _OnDemand:
+    """Dataclass field whose value may be given as a zero-argument callable: it is called on the
+    first access and its result kept (the 4×4 station-order R is rarely read, H always)."""
+
+    def __set_name__(self, owner, name):
+        self.key = "_" + name
+
+    def __get__(self, obj, owner=None):
+        if obj is None:
+            raise AttributeError(self.key)  # no default value for the dataclass
+        v = obj.__dict__[self.key]
+        if callable(v):
+            v = obj.__dict__[self.key] = v()
+        return v
+
+    def __set__(self, obj, value):
+        obj.__dict__[self.key] = value
+
+
 @dataclass(frozen=True)
 class ToolTipFrf:
     """Tool-tip receptance. frequency_hz (n,) Hz; H (n, 2, 2) m/N, H[:, i, j] = displacement i per
-    force j (x = 0, y = 1); R (n, 4, 4) in station order (ux, θy, uy, θx); speed_rpm rev/min."""
+    force j (x = 0, y = 1); R (n, 4, 4) in station order (ux, θy, uy, θx), formed when first read
+    (it may be passed as a callable returning it); speed_rpm rev/min."""
     frequency_hz: np.ndarray
     H: np.ndarray
-    R: np.ndarray
+    R: np.ndarray = _OnDemand()
     speed_rpm: float
     tool_id: str
     method: str
@@ -318,12 +339,17 @@ class Assembly:
                 R[:, :, pos] = self._couple_tool(base[:, :, pos], tool, f[pos], speed, method)
             static_base = from_family_t(base[:, :, [np.argmin(f)]], np.sign(speed))[:, :, 0]
             R[:, :, ~pos] = to_family_t(self._static_tool(static_base, tool)[:, :, None], np.sign(speed))
-        R = station_from_family(R, np.sign(speed))
         self._stats["tool_couplings"] += 1
-        H = np.ascontiguousarray(R[:, ::2, ::2])  # (ux, uy) rows and columns, one copy
-        R.setflags(write=False)
+        H = tip_frf_from_family(R, np.sign(speed))
         H.setflags(write=False)
-        return ToolTipFrf(frequency_hz=f, H=H, R=R, speed_rpm=speed, tool_id=str(tool.id), method=method)
+        Rw = R.copy()  # the scratch is reused; the station-order R is formed only if asked for
+
+        def station():
+            Rs = station_from_family(Rw, np.sign(speed))
+            Rs.setflags(write=False)
+            return Rs
+
+        return ToolTipFrf(frequency_hz=f, H=H, R=station, speed_rpm=speed, tool_id=str(tool.id), method=method)
 
     def _couple_tool(self, base, tool, f, speed, method, out=None):
         """The tool's segments are first chained into one two-end receptance per whirl family

@@ -13,7 +13,7 @@ import numpy as np
 
 from . import batched as bt
 
-__all__ = ["tip_whirl_t", "couple_family_t", "to_family_t", "station_from_family", "from_family_t", "family_transform", "modify2_t", "whirl_blocks_full", "WHIRL_T", "WHIRL_T_INV", "PLANAR_T"]
+__all__ = ["tip_whirl_t", "couple_family_t", "to_family_t", "station_from_family", "tip_frf_from_family", "from_family_t", "family_transform", "modify2_t", "whirl_blocks_full", "WHIRL_T", "WHIRL_T_INV", "PLANAR_T"]
 
 
 # ---- family coordinates ---------------------------------------------------------------------------
@@ -111,6 +111,27 @@ def station_from_family(Rw: np.ndarray, spin_sign: float = 1.0) -> np.ndarray:
     n = Rw.shape[-1]
     M = _KRON[float(np.sign(spin_sign))][1]
     return (Rw.reshape(16, n).T @ M.T).reshape(n, 4, 4)
+
+
+def _h_map(spin_sign):
+    """(4, 4) map of the family entries (0, 0), (0, 2), (2, 0), (2, 2) to the station (ux, uy)
+    block [Hxx, Hxy, Hyx, Hyy]: the u rows and columns of T⁻¹ R_w T. Every family transform keeps
+    ux, uy on the family DOFs 0 and 2 only, so those four entries are all that H needs."""
+    T, Ti = family_transform(spin_sign)
+    u = [0, 2]
+    assert not np.any(Ti[np.ix_(u, [1, 3])]) and not np.any(T[np.ix_([1, 3], u)])
+    return np.kron(Ti[np.ix_(u, u)], T[np.ix_(u, u)].T)
+
+
+_H_MAP = {s: _h_map(s) for s in (-1.0, 0.0, 1.0)}
+
+
+def tip_frf_from_family(Rw: np.ndarray, spin_sign: float = 1.0) -> np.ndarray:
+    """The 2×2 tool-point FRF (n, 2, 2) (H[:, i, j]: displacement i per force j, x = 0, y = 1)
+    straight from a family-coordinate (4, 4, n) receptance, without the whole 4×4 conversion."""
+    n = Rw.shape[-1]
+    u = np.stack([Rw[0, 0], Rw[0, 2], Rw[2, 0], Rw[2, 2]], axis=1)  # (n, 4)
+    return (u @ _H_MAP[float(np.sign(spin_sign))].T).reshape(n, 2, 2)
 
 
 def _blk(A, r, c):

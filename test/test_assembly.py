@@ -152,7 +152,7 @@ def test_result_type_and_custom_tool():
     assert frf.tool_id == "T2" and frf.method == "analytical" and frf.speed_rpm == 10000.0
     assert frf.H.shape == (f.size, 2, 2) and frf.R.shape == (f.size, 4, 4)
     assert frf.H.dtype == np.complex128 and np.all(np.isfinite(frf.H))
-    np.testing.assert_array_equal(frf.H, frf.R[:, [0, 2]][:, :, [0, 2]])
+    np.testing.assert_allclose(frf.H, frf.R[:, [0, 2]][:, :, [0, 2]], rtol=1e-14, atol=0)
     with pytest.raises(ValueError):
         frf.H[0, 0, 0] = 0  # results are read-only
     custom = Tool(id="custom", flutes=3, diameter=0.01, segments=model.tool("T2").segments)
