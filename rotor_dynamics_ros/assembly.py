@@ -328,7 +328,7 @@ class Assembly:
         f = check_frequency_hz(frequency_hz)
         method = self._method(method)
         base = self._base(speed, f, method)
-        R = scratch("assembly-tip", (4, 4, f.size))  # family coordinates, converted below
+        R = np.empty((4, 4, f.size), dtype=complex)  # family coordinates, kept for the lazy R
         pos = f > 0
         if np.all(pos):
             R = self._couple_tool(base, tool, f, speed, method, out=R)
@@ -342,10 +342,9 @@ class Assembly:
         self._stats["tool_couplings"] += 1
         H = tip_frf_from_family(R, np.sign(speed))
         H.setflags(write=False)
-        Rw = R.copy()  # the scratch is reused; the station-order R is formed only if asked for
 
-        def station():
-            Rs = station_from_family(Rw, np.sign(speed))
+        def station():  # the station-order R, formed only if asked for
+            Rs = station_from_family(R, np.sign(speed))
             Rs.setflags(write=False)
             return Rs
 

@@ -9,14 +9,13 @@ Q = (A⁻¹ B)ᵀ C_f12:
     tip_ff = C_f22 − C_f12ᵀ A⁻¹ C_f12 − Qᵀ W⁻¹ Q,
     tip_fb = Qᵀ W⁻¹ C_b12 = tip_bfᵀ,
     tip_bb = C_b22 − C_b12ᵀ W⁻¹ C_b12.
-Frequencies where A or W cancels are re-solved densely (``family_coupling.tip_whirl_t``).
+Frequencies where A or W cancels are re-solved densely (numpy's pivoted 4×4 solve).
 """
 from __future__ import annotations
 
 import numpy as np
 
 from .chain_step import _invert_in_place, scratch
-from .family_coupling import tip_whirl_t
 
 __all__ = ["tip_symmetric"]
 
@@ -130,6 +129,20 @@ def tip_symmetric(R: np.ndarray, Cf, Cb, Cj: np.ndarray | None = None, out: np.n
             out[2 + j, i] = o
     ib = np.flatnonzero(bad)
     if ib.size:
-        sub = lambda C: np.array([[C[i, j][ib] for j in range(4)] for i in range(4)])  # noqa: E731
-        out[:, :, ib] = tip_whirl_t(R[:, :, ib], sub(Cf), sub(Cb), None if Cj is None else Cj[:, :, ib])
+        out[:, :, ib] = _dense(R, Cf, Cb, Cj, ib)
     return out
+
+
+def _dense(R, Cf, Cb, Cj, ib):
+    """The coupling at the frequencies ib by numpy's pivoted 4×4 solve, (4, 4, m)."""
+    m = ib.size
+    B = {k: np.zeros((m, 4, 4), dtype=complex) for k in ("11", "12", "21", "22")}
+    for k, (r, c) in (("11", (0, 0)), ("12", (0, 2)), ("21", (2, 0)), ("22", (2, 2))):
+        for i in range(2):
+            for j in range(2):
+                B[k][:, i, j] = Cf[r + i, c + j][ib]
+                B[k][:, 2 + i, 2 + j] = Cb[r + i, c + j][ib]
+    S = np.moveaxis(R[:, :, ib], -1, 0) + B["11"]
+    if Cj is not None:
+        S = S + np.moveaxis(Cj[:, :, ib], -1, 0)
+    return np.moveaxis(B["22"] - B["21"] @ np.linalg.solve(S, B["12"]), 0, -1)
