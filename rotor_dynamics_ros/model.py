@@ -3,15 +3,16 @@
 SI units throughout: lengths and diameters in m, stiffness in N/m (translational) or N·m/rad
 (rotational), damping in N·s/m or N·m·s/rad, density in kg/m³, moduli in Pa, speeds in rev/min.
 Positions are measured along z from the spindle's rear end (z = 0). The YAML reader is in
-model_file.py (re-exported here); the file format is described in docs/model.md. Every validation error carries its path in the file, e.g.
+model_file.py (re-exported here); the file format is described in docs/model.md. Every
+validation error carries its path in the file (``model_fields.ModelError``), e.g.
 ``spindle.segments[3].length: must be > 0``; all errors of a file are reported together.
 """
 from __future__ import annotations
 
 import math
-import os
-from collections.abc import Iterable
 from dataclasses import dataclass, field
+
+from .model_fields import DEFAULT_MODEL_PATH, ModelError, _check, _is_real, _number_problem, _raise_if
 
 __all__ = [
     "DEFAULT_MODEL_PATH",
@@ -27,63 +28,6 @@ __all__ = [
     "tool_from_segments",
 ]
 
-
-
-def _default_model_path() -> str:
-    # Source tree (and editable installs): <repo>/config. Installed by colcon/ament: the data file
-    # lands in <prefix>/share/rotor_dynamics_ros/config, the package in <prefix>/lib/pythonX.Y/site-packages.
-    here = os.path.dirname(os.path.abspath(__file__))
-    source = os.path.join(os.path.dirname(here), "config", "ozsahin2014.yaml")
-    installed = os.path.join(here, *[os.pardir] * 4, "share", "rotor_dynamics_ros", "config",
-                             "ozsahin2014.yaml")
-    for candidate in (source, os.path.normpath(installed)):
-        if os.path.isfile(candidate):
-            return candidate
-    return source
-
-
-DEFAULT_MODEL_PATH = _default_model_path()
-
-
-class ModelError(ValueError):
-    """A model (file, mapping or dataclass) is invalid. ``errors`` lists ``"path: message"`` strings."""
-
-    def __init__(self, errors: Iterable[str], source: str = ""):
-        self.errors = list(errors)
-        self.source = source
-        head = f"model {source}: " if source else ""
-        super().__init__(head + "; ".join(self.errors))
-
-
-# ---------------------------------------------------------------------------------------------
-# Field checks shared by the dataclasses (__post_init__) and the file parser. Each returns a list
-# of "path: message" strings so that a whole file can be reported at once.
-
-def _is_real(value) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
-
-
-def _number_problem(value, *, positive=False, nonnegative=False) -> str | None:
-    if not _is_real(value):
-        return f"must be a number, got {type(value).__name__} {value!r}"
-    if not math.isfinite(value):
-        return f"must be finite, got {value!r}"
-    if positive and not value > 0:
-        return f"must be > 0, got {value!r}"
-    if nonnegative and not value >= 0:
-        return f"must be >= 0, got {value!r}"
-    return None
-
-
-def _check(errors: list, path: str, value, **kw) -> None:
-    msg = _number_problem(value, **kw)
-    if msg:
-        errors.append(f"{path}: {msg}")
-
-
-def _raise_if(errors: list) -> None:
-    if errors:
-        raise ModelError(errors)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -14,9 +14,9 @@ from dataclasses import MISSING
 
 import yaml
 
-from .model import (_BEARING_NUMBERS, DEFAULT_MODEL_PATH, Bearing, Joint, Material, Model, ModelError, Segment,
-                    Tool, _bearing_problems, _is_real, _joint_problems, _material_problems, _raise_if,
-                    _segment_problems, _tool_problems)
+from .model import (_BEARING_NUMBERS, Bearing, Joint, Material, Model, Segment, Tool, _bearing_problems,
+                    _joint_problems, _material_problems, _segment_problems, _tool_problems)
+from .model_fields import DEFAULT_MODEL_PATH, ModelError, _is_real, _raise_if
 
 __all__ = ["load_model", "parse_model", "tool_from_segments"]
 
