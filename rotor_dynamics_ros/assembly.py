@@ -139,6 +139,7 @@ class Assembly:
         self._cache: OrderedDict = OrderedDict()
         self._seg_cache: OrderedDict = OrderedDict()
         self._sym_cache: dict = {}
+        self._w_cache = None
         self._seg_cache_limit = int(tool_segment_cache_mb * 2 ** 20)
         self._seg_cache_bytes = 0
         self._stats = dict(spindle_builds=0, cache_hits=0, cache_misses=0, tool_couplings=0)
@@ -233,6 +234,14 @@ class Assembly:
         return _in_order(segment_whirl_t(sec, 2.0 * np.pi * f, speed * RPM_TO_RAD_S, method, out=out),
                          speed)
 
+    def _omega(self, f):
+        """2π f (rad/s) as one array per frequency grid, so that the modal sums of a build share
+        their frequency functions (timoshenko_modal_sum._shared keys them on the array)."""
+        w = self._w_cache
+        if w is None or w[0] is not f:
+            w = self._w_cache = (f, 2.0 * np.pi * f)
+        return w[1]
+
     def _family_rows(self, seg, f, speed, method, buf):
         """The segment's two family blocks as their 10 distinct rows (``chain_step.SymmetricRows``
         layout) over both families, (10, 2n) [family 0 | family 1] in the order of the family
@@ -240,7 +249,7 @@ class Assembly:
         n = f.size
         if method == "analytical":
             sec = section_of(seg, self._material(seg))
-            H = modal_family_rows(sec, 2.0 * np.pi * f, speed * RPM_TO_RAD_S, UPPER_ROWS, buf)
+            H = modal_family_rows(sec, self._omega(f), speed * RPM_TO_RAD_S, UPPER_ROWS, buf)
             if speed > 0:
                 return H
             if speed == 0:

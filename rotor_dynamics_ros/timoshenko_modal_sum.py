@@ -140,11 +140,12 @@ def _whirl_terms(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi, resid
     rho, mA0, mI0 = _rigid_rotation(sec)
     It = mA0 + mI0
     tt, rr = np.outer(t, t).ravel()[None], np.outer(rho, rho).ravel()[None]
-    w2 = w * w
-    g = (-1.0 / (m * w2))[None] + 0j
+    sh = _shared(w)
+    w2 = sh.w2
+    g = _Scaled(sh.inv_w2, -1.0 / m)
     terms = [(tt, g, g)]  # rigid translation (eq. 55)
     if Oa == 0.0:
-        g = (-1.0 / (It * w2))[None] + 0j
+        g = _Scaled(sh.inv_w2, -1.0 / It)
         terms.append((rr, g, g))  # rigid rotation (eq. 56)
         wr, d, k, phi = n0.omega, n0.d, n0.k, n0.phi
         p2 = wr * wr * (1.0 + 1j * gam * 2.0 * k / np.where(wr * d > 0, wr * d, 1.0))
@@ -172,8 +173,8 @@ def _whirl_terms(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi, resid
             gy = sgn * wn * wn / (Gam * w * (wn * wn - w2))
             terms.append((rr, (gx + gy)[None] + 0j, (gx - gy)[None] + 0j))
         else:  # the rotational rigid-body pole at ω = 0 of a spinning segment is simple
-            gy = sgn / (Gam * w)
-            terms.append((rr, gy[None] + 0j, -gy[None] + 0j))
+            gy = _Scaled(sh.inv_w, sgn / Gam, odd=True)
+            terms.append((rr, gy, gy))
     if residual:
         terms.extend(_residual_terms(sec, Omega, n_modes, None if n_modes is not None else w_hi, w, w2))
     return terms, Oa == 0.0
@@ -186,38 +187,93 @@ def _residual_terms(sec: Section, Omega: float, n_modes, w_hi, w: np.ndarray, w2
     G0, G2, X1, X3 = tail_coefficients(sec, float(Omega), n_modes, w_hi)
     c = 1.0 + 1j * sec.loss_factor
     S = np.stack([G0.ravel(), G2.ravel()])
-    if Omega == 0.0:  # X1 = X3 = 0, and _combine's Ω = 0 path takes arrays
-        g = np.empty((2, w.size), dtype=complex)
-        _Tail(w, w2, c, False).fill(g, None)
-        return [(S, g, g)]
-    gxx, gxy = _Tail(w, w2, c, False), _Tail(w, w2, c, True)
+    gxx = _Tail(_shared(w).tail(c, False), False)
+    if Omega == 0.0:  # X1 = X3 = 0
+        return [(S, gxx, gxx)]
+    gxy = _Tail(_shared(w).tail(c, True), True)
     return [(S, gxx, gxx), (np.stack([X1.ravel(), X3.ravel()]), gxy, gxy)]
+
+
+class _Shared:
+    """Frequency functions that every segment of a build shares, for one frequency axis w (n,)
+    rad/s: ω², 1/ω², 1/ω and the residual's rows per loss factor (``tail``)."""
+
+    def __init__(self, w):
+        self.w = w
+        self.w2 = w * w
+        self.inv_w2 = 1.0 / self.w2
+        self.inv_w = 1.0 / w
+        self._tails = {}
+
+    def tail(self, c, odd):
+        """(2, n) complex: (1/c, ω²/c²) (the R_xx rows), or (ω/c, ω³/c²) (−iR_xy) if odd."""
+        key = (c, odd)
+        rows = self._tails.get(key)
+        if rows is None:
+            rows = np.empty((2, self.w.size), dtype=complex)
+            if odd:
+                np.multiply(self.w, 1.0 / c, out=rows[0])
+                np.multiply(self.w2 * self.w, 1.0 / (c * c), out=rows[1])
+            else:
+                rows[0] = 1.0 / c
+                np.multiply(self.w2, 1.0 / (c * c), out=rows[1])
+            rows.setflags(write=False)
+            self._tails[key] = rows
+        return rows
+
+
+def _shared(w) -> _Shared:
+    """The thread's _Shared for this very array w (the last two arrays passed are kept: a build
+    passes one frequency axis to every segment, the residual fit its own 3 samples)."""
+    kept = getattr(_LOCAL, "shared", None)
+    if kept is None:
+        kept = _LOCAL.shared = []
+    for sh in kept:
+        if sh.w is w:
+            return sh
+    sh = _Shared(w)
+    kept.insert(0, sh)
+    del kept[2:]
+    return sh
+
+
+class _Scaled:
+    """A frequency function that is a shared real row times a constant, written by ``_combine``
+    straight into its scratch (as ``_Poles``); odd: g_b = −g_f, else g_b = g_f."""
+
+    def __init__(self, row, factor, odd=False):
+        self.row, self.factor, self.odd = row, factor, odd
+        self.shape = (1, row.size)
+
+    def fill(self, gf, gb):
+        np.multiply(self.row, self.factor, out=gf[0])
+        if gb is not None:
+            if self.odd:
+                np.negative(gf, out=gb)
+            else:
+                np.copyto(gb, gf)
 
 
 class _Tail:
     """The residual's frequency functions, written by ``_combine`` straight into its scratch (as
     ``_Poles``): rows (1/c, ω²/c²) of R_xx with g_b = g_f, or rows (ω/c, ω³/c²) of −iR_xy with
-    g_b = −g_f (odd); c = 1 + iγ."""
+    g_b = −g_f (odd); c = 1 + iγ; rows from ``_Shared.tail``."""
 
-    def __init__(self, w, w2, c, odd):
-        self.w, self.w2, self.k1, self.k2, self.odd = w, w2, 1.0 / c, 1.0 / (c * c), odd
-        self.shape = (2, w.size)
+    def __init__(self, rows, odd):
+        self.rows, self.odd = rows, odd
+        self.shape = rows.shape
 
     def fill(self, gf, gb):
-        if self.odd:
-            np.multiply(self.w, self.k1, out=gf[0])
-            np.multiply(self.w2, self.k2, out=gf[1])
-            gf[1] *= self.w
-            if gb is not None:
-                np.negative(gf, out=gb)
-        else:
-            gf[0] = self.k1
-            np.multiply(self.w2, self.k2, out=gf[1])
-            if gb is not None:
-                np.copyto(gb, gf)
+        np.copyto(gf, self.rows)
+        if gb is not None:
+            if self.odd:
+                np.negative(self.rows, out=gb)
+            else:
+                np.copyto(gb, self.rows)
 
 
 _LOCAL = threading.local()
+_LAZY = (_Poles, _Tail, _Scaled)
 
 
 def _scratch(m, k):
@@ -243,12 +299,17 @@ def _combine(terms, n, same, out=None, rows=None):
     real = 3 * mc <= m  # mostly real shapes (all at Ω = 0 and undamped): see below
     G = _scratch(m + mc * real, k)
     if same:
-        np.concatenate([gf for _, gf, _ in terms], out=G[:m])
+        for r, (_, gf, _) in zip(starts, terms):
+            q = gf.shape[0]
+            if isinstance(gf, _LAZY):
+                gf.fill(G[r:r + q], None)
+            else:
+                G[r:r + q] = gf
     else:
         Gw = G[:m].reshape(m, 2, n)
         for r, (_, gf, gb) in zip(starts, terms):
             q = gf.shape[0]
-            if isinstance(gf, (_Poles, _Tail)):
+            if isinstance(gf, _LAZY):
                 gf.fill(Gw[r:r + q, 0], Gw[r:r + q, 1])
             else:
                 Gw[r:r + q, 0], Gw[r:r + q, 1] = gf, gb
