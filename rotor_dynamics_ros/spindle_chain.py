@@ -133,7 +133,10 @@ def _final(st: ChainState, stations, n, R: np.ndarray) -> np.ndarray:
         for i in range(2):
             for j in range(2):
                 R[2 * fam + i, 2 * fam + j] = st.E(i, j)[sl]
-    dofs = sorted({(s, i) for s, sta in enumerate(stations) if sta is not None for i in sta.deferred_dofs()})
+    # family 0's DOFs first: the coupling part only links the families, so I + D R_bb is
+    # [[I, U], [V, I]] and the sparse LU below fills in only V U
+    dofs = sorted({(s, i) for s, sta in enumerate(stations) if sta is not None for i in sta.deferred_dofs()},
+                  key=lambda d: (d[1] // 2, d[0], d[1]))
     if not dofs:
         return R
     K = len(dofs)
@@ -157,33 +160,47 @@ def _final(st: ChainState, stations, n, R: np.ndarray) -> np.ndarray:
     A = work[:K * K].reshape(K, K, n)
     X = work[K * K:K * (K + 4)].reshape(K, 4, n)
     t = work[-1]
-    _sparse_mm(D, Rbb, A, t)
+    nzA = _sparse_mm(D, Rbb, A, t)
     for k in range(K):
         A[k, k] += 1.0
-    _sparse_mm(D, Rbt, X, t)
+        nzA[k][k] = True
+    nzX = _sparse_mm(D, Rbt, X, t)
 
     def originals(ib):  # A and X at the frequencies ib, for the pivoted re-solve
         sub = lambda M: [[None if x is None else x[ib] for x in row] for row in M]  # noqa: E731
-        A0 = _sparse_mm(sub(D), sub(Rbb), np.empty((K, K, ib.size), dtype=complex), t[:ib.size])
+        A0 = np.empty((K, K, ib.size), dtype=complex)
+        _sparse_mm(sub(D), sub(Rbb), A0, t[:ib.size])
         A0[range(K), range(K)] += 1.0
-        return A0, _sparse_mm(sub(D), sub(Rbt), np.empty((K, 4, ib.size), dtype=complex), t[:ib.size])
+        X0 = np.empty((K, 4, ib.size), dtype=complex)
+        _sparse_mm(sub(D), sub(Rbt), X0, t[:ib.size])
+        return A0, X0
 
-    _solve_in_place(A, X, originals, t)
+    _solve_in_place(A, X, originals, t, nzA, nzX)
     Rtb = [[Rbt[k][j] for k in range(K)] for j in range(4)]
-    np.negative(X, out=X)
-    return _sparse_mm(Rtb, X, R, t, accumulate=True)
+    Xs = [[X[k, j] if nzX[k][j] else None for j in range(4)] for k in range(K)]
+    for row in Xs:
+        for x in row:
+            if x is not None:
+                np.negative(x, out=x)
+    _sparse_mm(Rtb, Xs, R, t, accumulate=True)
+    return R
 
 
 def _sparse_mm(A, B, out, t, accumulate=False):
     """out = A B (or out += A B) per frequency, A and B nested lists (or arrays) of (n,) rows with
-    None for structural zeros; out (k, m, n); t an (n,) scratch row."""
+    None for structural zeros; out (k, m, n); t an (n,) scratch row. Returns the structure of the
+    product: nz[i][j] is False where nothing contributed (that entry of out is set to 0)."""
+    nz = []
     for i, Ai in enumerate(A):
+        nz.append([])
         for j in range(out.shape[1]):
             o = out[i, j]
             first = not accumulate
+            hit = False
             for a, Bk in zip(Ai, B):
                 b = Bk[j]
                 if a is not None and b is not None:
+                    hit = True
                     if first:
                         np.multiply(a, b, out=o)
                         first = False
@@ -192,35 +209,60 @@ def _sparse_mm(A, B, out, t, accumulate=False):
                         o += t
             if first:
                 o[:] = 0.0
-    return out
+            nz[i].append(hit)
+    return nz
 
 
-def _solve_in_place(A, X, originals, t, pivot_tol=1e-10):
+def _solve_in_place(A, X, originals, t, nzA, nzX, pivot_tol=1e-10):
     """X <- A⁻¹ X per frequency (A (k, k, n) is overwritten), LU without row exchanges as
-    batched.solve; frequencies with a relatively tiny pivot are re-solved with numpy's pivoted
-    solve on originals(indices) -> (A, X) there."""
+    batched.solve, skipping the structural zeros nzA, nzX (nested lists of bools, updated with the
+    fill-in); frequencies with a relatively tiny pivot are re-solved with numpy's pivoted solve on
+    originals(indices) -> (A, X) there."""
     k, m, n = A.shape[0], X.shape[1], A.shape[2]
     bad = np.zeros(n, dtype=bool)
     for c in range(k):
-        col = np.abs(A[c:, c])
-        bad |= col[0] <= pivot_tol * col.max(axis=0)
+        below = [r for r in range(c + 1, k) if nzA[r][c]]
+        piv = np.abs(A[c, c])
+        if below:
+            mx = np.abs(A[below[0], c])
+            for r in below[1:]:
+                np.maximum(mx, np.abs(A[r, c]), out=mx)
+            bad |= piv <= pivot_tol * np.maximum(mx, piv)
         np.divide(1.0, A[c, c], out=A[c, c], where=~bad)
-        for r in range(c + 1, k):
+        for r in below:
             f = np.multiply(A[r, c], A[c, c], out=A[r, c])
             for j in range(c + 1, k):
-                np.multiply(f, A[c, j], out=t)
-                A[r, j] -= t
+                if nzA[c][j]:
+                    np.multiply(f, A[c, j], out=t)
+                    if nzA[r][j]:
+                        A[r, j] -= t
+                    else:
+                        np.negative(t, out=A[r, j])
+                        nzA[r][j] = True
             for j in range(m):
-                np.multiply(f, X[c, j], out=t)
-                X[r, j] -= t
+                if nzX[c][j]:
+                    np.multiply(f, X[c, j], out=t)
+                    if nzX[r][j]:
+                        X[r, j] -= t
+                    else:
+                        np.negative(t, out=X[r, j])
+                        nzX[r][j] = True
     for c in range(k - 1, -1, -1):
         for j in range(m):
             acc = X[c, j]
             for l in range(c + 1, k):
-                np.multiply(A[c, l], X[l, j], out=t)
-                acc -= t
-            acc *= A[c, c]
+                if nzA[c][l] and nzX[l][j]:
+                    np.multiply(A[c, l], X[l, j], out=t)
+                    if nzX[c][j]:
+                        acc -= t
+                    else:
+                        np.negative(t, out=acc)
+                        nzX[c][j] = True
+            if nzX[c][j]:
+                acc *= A[c, c]
     ib = np.flatnonzero(bad)
     if ib.size:
         A0, X0 = originals(ib)
         X[:, :, ib] = np.moveaxis(np.linalg.solve(np.moveaxis(A0, -1, 0), np.moveaxis(X0, -1, 0)), 0, -1)
+        for row in nzX:
+            row[:] = [True] * m

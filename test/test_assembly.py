@@ -301,6 +301,6 @@ def test_chain_dense_fallbacks_agree_with_closed_forms(monkeypatch):
     fast = Assembly(model).tool_tip_frf("T1", 31000.0, f).R
     solve = sc._solve_in_place
     monkeypatch.setattr(cs, "_TOL", 10.0)
-    monkeypatch.setattr(sc, "_solve_in_place", lambda A, X, o, t: solve(A, X, o, t, pivot_tol=10.0))
+    monkeypatch.setattr(sc, "_solve_in_place", lambda *a: solve(*a, pivot_tol=10.0))
     dense = Assembly(model).tool_tip_frf("T1", 31000.0, f).R
     assert np.max(np.abs(dense - fast)) < 1e-8 * np.max(np.abs(fast))
