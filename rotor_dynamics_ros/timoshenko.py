@@ -241,21 +241,18 @@ def segment_whirl_t(sec: Section, omega: np.ndarray, Omega: float, method: str =
 def prepare_sections(secs, omega: np.ndarray, Omega: float, method: str = "analytical") -> None:
     """Performance hint before computing several segments at one speed: find the eigen-solutions
     of all of ``secs`` (Sections) for the frequencies omega (rad/s) at spin Omega in one vectorized
-    pass (``timoshenko_modes.prefetch_sections``) instead of segment by segment, and their
-    residual tails (``timoshenko_modal_sum.prefetch_tails``). Results are the same; only
-    "analytical" (default truncation) uses them."""
+    pass (``timoshenko_modes.prefetch_speed``: a new section's mode count at rest and its ±Ω roots
+    together) instead of segment by segment, and their residual tails
+    (``timoshenko_modal_sum.prefetch_tails``). Results are the same; only "analytical" (default
+    truncation) uses them."""
     if method != "analytical" or not len(secs):
         return
-    from . import timoshenko_modes as _modes
     from .timoshenko_modal_sum import prefetch_tails
+    from .timoshenko_modes import prefetch_speed
 
     w_hi = max(_W_HI_FACTOR * float(np.max(omega)), 2.0 * math.pi * 2000.0)
     secs = list(dict.fromkeys(secs))
-    _modes.prefetch_sections(secs, [0.0] * len(secs), [None] * len(secs), w_hi)
-    Oa = abs(float(Omega))
-    if Oa != 0.0:
-        Ns = [int(np.count_nonzero(~_modes.family_modes(x, 0.0, None, w_hi).nutation)) for x in secs]
-        _modes.prefetch_sections(secs + secs, [Oa] * len(secs) + [-Oa] * len(secs), Ns + Ns)
+    prefetch_speed(secs, float(Omega), w_hi)
     prefetch_tails(secs, float(Omega), None, w_hi)
 
 

@@ -261,6 +261,93 @@ def test_eigen_solutions_batched_over_sections_equal_one_by_one():
         np.testing.assert_allclose(d, ref_d[2], rtol=1e-7)
 
 
+def test_shared_speed_pass_equals_separate_searches():
+    """prefetch_speed (what prepare_sections runs: a new section's mode count at rest and its ±Ω
+    roots in one pass, the ±Ω scans cut at _scan_top) finds the same roots, shapes and damped
+    poles as the separate searches: at rest below w_hi, then at ±Ω the first N of all roots below
+    a higher frequency. Solid, hollow, short, a disk and a long slender section; spin 0, ±."""
+    from rotor_dynamics_ros import timoshenko_modes as tm
+    from rotor_dynamics_ros.timoshenko import section_of
+
+    secs = [section_of(Segment(L, do, di), STEEL) for L, do, di in
+            ((0.23, 0.09, 0.0), (0.057, 0.012, 0.0), (0.2, 0.06, 0.04), (2.0, 0.01, 0.0),
+             (0.013, 0.11, 0.05))]
+    w_hi = 2 * math.pi * 5 * 3456.0  # used nowhere else: nothing cached
+    scan_top = tm._scan_top
+    for spin in (0.0, 2876.5, -2876.5):  # rad/s
+        tm.prefetch_speed(secs, spin, w_hi)
+        for x in secs:
+            und = tm.replace(x, loss_factor=0.0)
+            rest = tm._solve([und], [0.0], [None], [w_hi])[0][0]
+            got = tm.family_modes(x, 0.0, None, w_hi)
+            np.testing.assert_allclose(got.omega, rest.omega, rtol=1e-13)
+            N = rest.omega.size
+            for s in ((abs(spin), -abs(spin)) if spin else ()):
+                # every root below a frequency well above the N-th: another scan range
+                top = 3.0 * rest.omega.max(initial=1e3) + 4.0 * abs(spin)
+                every = tm._solve([und], [s], [None], [top])[0][0]
+                assert np.count_nonzero(~every.nutation) >= N
+                keep = np.r_[np.nonzero(every.nutation)[0], np.nonzero(~every.nutation)[0][:N]]
+                got = tm.family_modes(x, s, N, None)
+                np.testing.assert_array_equal(got.nutation, every.nutation[keep])
+                np.testing.assert_allclose(got.omega, every.omega[keep], rtol=1e-12)
+                np.testing.assert_allclose(np.abs(got.phi), np.abs(every.phi[keep]), rtol=1e-8,
+                                           atol=1e-10 * np.abs(got.phi).max(initial=0.0))
+                p = tm.damped_modes(x, s, N)[0]
+                np.testing.assert_allclose(p, tm._damped_multi([x], [s], [N])[0][0], rtol=1e-12)
+                # a scan top below the N-th root: the family is scanned again over its whole range
+                with pytest.MonkeyPatch.context() as mp:
+                    mp.setattr(tm, "_scan_top", lambda sec, n: 0.1 * scan_top(sec, n))
+                    again = tm._families_multi([und], [s], [N], None)[0]
+                np.testing.assert_allclose(again.omega, got.omega, rtol=1e-12)
+
+
+def test_characteristic_roots_at_low_frequency():
+    """The closed-form determinant has no cancellation at low frequency (v_α = KL/α, not
+    (α − λ)L): the near-rigid nutation root of a long slender section at speed (ω_n ~ 1e-3 ω_1,
+    elastic correction ~1e-6) agrees with a 60-digit evaluation of the same determinant."""
+    from decimal import Decimal, getcontext
+
+    from rotor_dynamics_ros import timoshenko_modes as tm
+    from rotor_dynamics_ros.timoshenko import section_of
+
+    getcontext().prec = 60
+
+    def det(sec, w, spin):  # the textbook form, λ and δ explicit, in 60 digits
+        w, spin = Decimal(w), Decimal(spin)
+        rA, rI, EI, kGA, L = (Decimal(v) for v in (sec.rho_a, sec.rho_i, sec.ei, sec.kga, sec.length))
+        J, K = rI * (w * w - 2 * spin * w), rA * w * w / kGA
+        a, b, c = EI * kGA, EI * rA * w * w + kGA * J, rA * w * w * (J - kGA)
+        disc = (b * b - 4 * a * c).sqrt()
+        r = sorted(((-b + disc) / (2 * a), (-b - disc) / (2 * a)))
+        al, be = (-r[0]).sqrt(), r[1].sqrt()
+        lam, de = (al * al - K) / al, (be * be + K) / be
+        x, term, sa, ca = al * L, Decimal(1), Decimal(0), Decimal(0)
+        for k in range(60):  # sin, cos by their series
+            if k % 2:
+                sa += term * (-1) ** (k // 2)
+            else:
+                ca += term * (-1) ** (k // 2)
+            term = term * x / (k + 1)
+        E = (-be * L).exp()
+        P, Q = (al - lam) * de * be, (de - be) * lam * al
+        return (1 - E * E) * (P * P - Q * Q) * sa + 2 * P * Q * ((1 + E * E) * ca - 2 * E)
+
+    for seg, spin in ((Segment(2.0, 0.01), 1292.8), (Segment(0.4, 0.02), 1292.8),
+                      (Segment(0.013, 0.11, 0.05), 2345.6)):
+        x = section_of(seg, UNDAMPED)
+        fam = tm.family_modes(x, spin, 1, None)
+        wn = float(fam.omega[fam.nutation][0])
+        lo, hi = Decimal(wn * (1 - 1e-9)), Decimal(wn * (1 + 1e-9))
+        f_lo = det(x, lo, spin)
+        assert (f_lo > 0) != (det(x, hi, spin) > 0)
+        for _ in range(45):
+            mid = (lo + hi) / 2
+            f_mid = det(x, mid, spin)
+            lo, hi, f_lo = (mid, hi, f_mid) if (f_mid > 0) == (f_lo > 0) else (lo, mid, f_lo)
+        assert abs(wn / float(lo) - 1) < 1e-11
+
+
 def test_residual_tails_batched_over_sections_equal_one_by_one():
     """prepare_sections fits every section's residual tail at a new speed in one pass
     (timoshenko_modal_sum.prefetch_tails): the same G0, G2, X1, X3 as section by section, at rest
