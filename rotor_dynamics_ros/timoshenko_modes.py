@@ -211,21 +211,24 @@ def _solve(secs, spins, n_modes, w_hi, count_of=None):
         dd = 2.0 * (roots * (mA + mI) - sp_b * mI)
     else:
         roots, ph, kk, dd = np.zeros(0), np.zeros((0, 4)), np.zeros(0), np.zeros(0)
+    has_nut = np.zeros(F, dtype=bool)
+    has_nut[fam_b[is_nut]] = True
+    rig = np.nonzero((sp > 0) & ~has_nut)[0]
+    if rig.size:
+        # elastic correction O((ω_n/ω_1)²) is below rounding: the rigid nutation mode, first
+        one = np.ones(rig.size)
+        roots = np.r_[wn0[rig], roots]
+        ph = np.vstack([np.stack([-L[rig] / 2, one, L[rig] / 2, one], 1), ph])
+        dd = np.r_[2.0 * (wn0[rig] * (mA0[rig] + mI0[rig]) - sp[rig] * mI0[rig]), dd]
+        kk, is_nut = np.r_[np.zeros(rig.size), kk], np.r_[np.ones(rig.size, dtype=bool), is_nut]
+        order = np.argsort(np.r_[rig, fam_b], kind="stable")
+        roots, ph, dd, kk, is_nut = roots[order], ph[order], dd[order], kk[order], is_nut[order]
+        fam_b = np.r_[rig, fam_b][order]
+    for arr in (roots, ph, dd, kk, is_nut):
+        arr.setflags(write=False)  # the families' arrays are read-only views
     bounds = np.searchsorted(fam_b, np.arange(F + 1))
-    out = []
-    for j, spin in enumerate(sp):
-        sl = slice(bounds[j], bounds[j + 1])
-        w, phi, d, k, nu = roots[sl], ph[sl], dd[sl], kk[sl], is_nut[sl]
-        if spin > 0 and not np.any(nu):
-            # elastic correction O((ω_n/ω_1)²) is below rounding: the rigid nutation mode
-            rho = np.array([-L[j] / 2, 1.0, L[j] / 2, 1.0])
-            w, phi = np.r_[wn0[j], w], np.vstack([rho[None], phi])
-            d = np.r_[2.0 * (wn0[j] * (mA0[j] + mI0[j]) - spin * mI0[j]), d]
-            k, nu = np.r_[0.0, k], np.r_[True, nu]
-        fam = FamilyModes(w, phi, d, k, nu)
-        for arr in (fam.omega, fam.phi, fam.d, fam.k, fam.nutation):
-            arr.setflags(write=False)
-        out.append(fam)
+    out = [FamilyModes(roots[a:b], ph[a:b], dd[a:b], kk[a:b], is_nut[a:b])
+           for a, b in zip(bounds[:-1], bounds[1:])]
     return out, want
 
 
@@ -276,8 +279,8 @@ def _damped_multi(secs, spins, n_modes):
     if np.any(damped):
         nut = np.concatenate([f.nutation for f in fams])
         phi0 = np.concatenate([f.phi for f in fams])
-        rigid = np.concatenate([np.tile(_rigid_rotation(x)[0], (n, 1)) for x, n in zip(secs, sizes)]) \
-            if fi.size else np.zeros((0, 4))
+        half, one = 0.5 * S.length, np.ones(fi.size)
+        rigid = np.stack([-half, one, half, one], 1)  # _rigid_rotation's shape
         el = damped & ~(nut & np.all(phi0 == rigid, axis=1))
         if np.any(el):
             ph, mA, mI, _ = _shapes(S.take(el), p[el], sp[el], damped=True)
@@ -285,15 +288,11 @@ def _damped_multi(secs, spins, n_modes):
             scale = np.sum(phi0[el] * ph, axis=1) / np.sum(ph * ph, axis=1)
             ph, mA, mI = ph * scale[:, None], mA * scale ** 2, mI * scale ** 2
             phi[el], d[el] = ph, 2.0 * (p[el] * (mA + mI) - sp[el] * mI)
-    out, start = [], 0
-    for n in sizes:
-        sl = slice(start, start + n)
-        start += n
-        v = (np.array(p[sl]), np.array(phi[sl]), np.array(d[sl]))
-        for arr in v:
-            arr.setflags(write=False)
-        out.append(v)
-    return out
+    p = np.array(p)
+    for arr in (p, phi, d):
+        arr.setflags(write=False)  # the families' arrays are read-only views
+    bounds = np.r_[0, np.cumsum(sizes)]
+    return [(p[a:b], phi[a:b], d[a:b]) for a, b in zip(bounds[:-1], bounds[1:])]
 
 
 def prefetch_sections(secs, spins, n_modes, w_hi=None) -> None:

@@ -158,19 +158,19 @@ def _det(sec, w, spin, damped: bool = False):
 
 
 def _refine(sec, spin, lo, hi, flo=None, fhi=None):
-    """Roots of det on brackets [lo, hi] (each with a sign change), all at once: three bisection
-    steps, then the Illinois variant of regula falsi (superlinear, never leaves the bracket) to a
-    bracket of 1e-12 of the root. flo, fhi: det at lo and hi if known (the scan's)."""
+    """Roots of det on brackets [lo, hi] (each with a sign change), all at once: one bisection
+    step, then the Illinois variant of regula falsi (superlinear, never leaves the bracket) to a
+    bracket of 1e-12 of the root (fewer determinant passes than three bisection steps first; the
+    scan's brackets hold one root each). flo, fhi: det at lo and hi if known (the scan's)."""
     det = _Det(sec, spin)
     a, b = lo.astype(float), hi.astype(float)
     fa = det(a) if flo is None else flo
     fb = det(b) if fhi is None else fhi
-    for _ in range(3):
-        m = 0.5 * (a + b)
-        fm = det(m)
-        left = np.sign(fm) == np.sign(fa)
-        a, fa = np.where(left, m, a), np.where(left, fm, fa)
-        b, fb = np.where(left, b, m), np.where(left, fb, fm)
+    m = 0.5 * (a + b)
+    fm = det(m)
+    left = np.sign(fm) == np.sign(fa)
+    a, fa = np.where(left, m, a), np.where(left, fm, fa)
+    b, fb = np.where(left, b, m), np.where(left, fb, fm)
     for _ in range(_N_ILLINOIS):
         done = np.abs(b - a) <= 1e-12 * np.abs(b)
         if np.all(done):
