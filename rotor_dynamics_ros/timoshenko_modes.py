@@ -53,9 +53,10 @@ def _shapes(sec: Section, w: np.ndarray, spin: float, damped: bool = False):
     the roots w (complex roots and complex shapes, no conjugation, when damped)."""
     L = sec.length  # a float, or (m,) per root for several sections at once (_Sections)
     Lc = np.asarray(L, dtype=float)[..., None]
-    B = _char_matrix(sec, w, spin, damped)
+    ab = (_alpha_beta_damped if damped else _alpha_beta)(sec, w, spin)
+    al, be, lam, de = ab
+    B = _char_matrix(sec, w, spin, damped, ab)
     C = np.linalg.svd(B)[2][:, -1, :].conj()  # null vector: coefficients of the basis functions
-    al, be, lam, de = (_alpha_beta_damped if damped else _alpha_beta)(sec, w, spin)
     n = 16 * (3 + int(np.max(np.abs(al) * L) / math.pi * 10) // 16)  # few distinct sizes: cached
     x, wq = _gauss(n)
     z = x[None, :] * Lc
@@ -167,7 +168,7 @@ def _solve(secs, spins, n_modes, w_hi, count_of=None):
     nut_j = np.nonzero(nut & (nb > na))[0]  # families with a nutation bracket
     want = np.array([-1 if n is None else int(n) for n in n_modes], dtype=int)
     full = np.zeros(F, dtype=bool)  # scanned over the whole range (not only to _scan_top)
-    found = []  # per round: (lo, hi, family, nutation) of the kept brackets
+    found = []  # per round: (lo, hi, det(lo), det(hi), family, nutation) of the kept brackets
     pending = [j for j in range(F) if j not in count_of and want[j] != 0]
     first = True
     while pending or first:

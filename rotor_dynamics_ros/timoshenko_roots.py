@@ -88,11 +88,13 @@ def _alpha_beta_damped(sec, p: np.ndarray, spin):
     return alpha, beta, (alpha * alpha - K) / alpha, (beta * beta + K) / beta
 
 
-def _char_matrix(sec, w: np.ndarray, spin, damped: bool = False) -> np.ndarray:
+def _char_matrix(sec, w: np.ndarray, spin, damped: bool = False, ab=None) -> np.ndarray:
     """(m, 4, 4) free–free boundary matrix; rows L·V/κGA, L²·M/EI at z = 0 and z = L. Real for
-    the undamped problem; complex (complex w) for the damped one."""
+    the undamped problem; complex (complex w) for the damped one. ab: (α, β, λ, δ) at w if known."""
     L = sec.length
-    al, be, lam, de = (_alpha_beta_damped if damped else _alpha_beta)(sec, w, spin)
+    if ab is None:
+        ab = (_alpha_beta_damped if damped else _alpha_beta)(sec, w, spin)
+    al, be, lam, de = ab
     E, sa, ca = np.exp(-be * L), np.sin(al * L), np.cos(al * L)
     B = np.zeros((w.size, 4, 4), dtype=complex if damped else float)
     L2 = L * L
