@@ -57,7 +57,9 @@ def _shapes(sec: Section, w: np.ndarray, spin: float, damped: bool = False):
     al, be, lam, de = ab
     B = _char_matrix(sec, w, spin, damped, ab)
     C = np.linalg.svd(B)[2][:, -1, :].conj()  # null vector: coefficients of the basis functions
-    n = 16 * (3 + int(np.max(np.abs(al) * L) / math.pi * 10) // 16)  # few distinct sizes: cached
+    # Gauss points: 6 per half-wave + 32 (converged: against 1024 points the same rounding-level
+    # errors as with 10 per half-wave + 48); multiples of 16, few distinct sizes: cached
+    n = 16 * (2 + int(np.max(np.abs(al) * L) / math.pi * 6) // 16)
     x, wq = _gauss(n)
     z = x[None, :] * Lc
     s, c = np.sin(al[:, None] * z), np.cos(al[:, None] * z)
