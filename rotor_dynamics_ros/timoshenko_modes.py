@@ -193,7 +193,8 @@ def _solve(secs, spins, n_modes, w_hi, count_of=None):
         redo = js[part & (cnt[js] < want[js])]
         full[redo] = True
         keep = ~el | ((want[np.minimum(gi, F - 1)] < 0) | (rank < want[np.minimum(gi, F - 1)]))
-        keep &= ~np.isin(gi, redo)
+        if redo.size:
+            keep &= ~np.isin(gi, redo)
         ik = idx[keep]
         found.append((w[ik], w[ik + 1], f[ik], f[ik + 1], fam[ik], ~el[keep]))
         pending = list(redo)

@@ -174,11 +174,13 @@ def _refine(sec, spin, lo, hi, flo=None, fhi=None):
     a, fa = np.where(left, m, a), np.where(left, fm, fa)
     b, fb = np.where(left, b, m), np.where(left, fb, fm)
     for _ in range(_N_ILLINOIS):
-        done = np.abs(b - a) <= 1e-12 * np.abs(b)
-        if np.all(done):
+        width = b - a
+        done = np.abs(width) <= 1e-12 * np.abs(b)
+        if done.all():
             break
-        x = np.where(done, b, b - fb * (b - a) / np.where(fb == fa, 1.0, fb - fa))
-        x = np.clip(x, np.minimum(a, b), np.maximum(a, b))
+        den = fb - fa
+        x = b - fb * width / np.where(den == 0.0, 1.0, den)
+        x = np.where(done, b, np.minimum(np.maximum(x, np.minimum(a, b)), np.maximum(a, b)))
         fx = det(x)
         flip = np.sign(fx) != np.sign(fb)
         a, fa = np.where(flip, b, a), np.where(flip, fb, 0.5 * fa)
