@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import threading
 from collections import OrderedDict
 from dataclasses import dataclass, replace
 
@@ -117,6 +118,27 @@ def _static_tip_compliance(elements, springs, joints, base=None) -> np.ndarray:
         raise ValueError("frequency_hz: f = 0 asks for the static compliance, but the assembly is not "
                          "statically supported (its bearings leave a rigid-body motion free)")
     return np.linalg.solve(K, rhs)[-4:]
+
+
+_STATIC: OrderedDict = OrderedDict()  # static (f = 0) solutions by content; speed-independent
+_STATIC_LOCK = threading.Lock()
+
+
+def _static_cached(key, solve):
+    """The static compliance for ``key`` (the geometry and static stiffnesses it depends on),
+    solved once per process (bounded LRU of 256); read-only (4, 4)."""
+    with _STATIC_LOCK:
+        hit = _STATIC.get(key)
+        if hit is not None:
+            _STATIC.move_to_end(key)
+            return hit
+    hit = solve()
+    hit.setflags(write=False)
+    with _STATIC_LOCK:
+        _STATIC[key] = hit
+        while len(_STATIC) > 256:
+            _STATIC.popitem(last=False)
+    return hit
 
 
 class Assembly:
@@ -317,7 +339,13 @@ class Assembly:
         return elements, springs, joints
 
     def _build_static(self, speed):
-        return _static_tip_compliance(*self._static_chain(speed))
+        """Static compliance (4, 4) at the holder's free end. It depends on the speed only through
+        the bearings' speed tables, so it is kept per set of static bearing stiffnesses."""
+        key = ("base", tuple(section_of(p, self._material(p)) for p in self._pieces),
+               tuple((i, bearing_static_stiffness(b, speed).tobytes()) for i, st in enumerate(self._stations)
+                     for b in st),
+               tuple(section_of(h, self._material(h)) for h in self.model.holder_segments), self.model.holder_joint)
+        return _static_cached(key, lambda: _static_tip_compliance(*self._static_chain(speed)))
 
     # ---- tools --------------------------------------------------------------------------------
     def _tool(self, tool):
@@ -398,6 +426,11 @@ class Assembly:
                 self._seg_cache_bytes -= _nbytes(self._seg_cache.popitem(last=False)[1])
 
     def _static_tool(self, base_compliance, tool):
+        key = ("tool", base_compliance.tobytes(), tuple(section_of(seg, self._material(seg)) for seg in tool.segments),
+               tool.joint)
+        return _static_cached(key, lambda: self._static_tool_solve(base_compliance, tool))
+
+    def _static_tool_solve(self, base_compliance, tool):
         try:
             Kb = np.linalg.inv(base_compliance)
         except np.linalg.LinAlgError:
