@@ -15,6 +15,7 @@ import numpy as np
 __all__ = ["ChainState", "couple_step", "modify_step", "as16", "SymmetricRows", "UPPER_ROWS", "SYM_INDEX", "scratch"]
 
 _TOL = 1e-2  # as family_coupling._INV2_TOL: relative 2×2 determinant re-solved densely below it
+_BLOCK = 6000  # columns per block of a coupling step (2 n = 18 000 at 9001 frequencies: 3 blocks)
 _LOCAL = threading.local()
 # a symmetric 4×4 block stored as its 10 distinct entries, upper triangle row by row
 _UPPER = [(i, j) for i in range(4) for j in range(i, 4)]
@@ -157,12 +158,35 @@ def _invert_in_place(det: np.ndarray, p: np.ndarray, f: np.ndarray) -> np.ndarra
     return bad
 
 
+class _View:
+    """The rows of a ChainState restricted to a slice of N (views)."""
+
+    def __init__(self, st, sl):
+        self.e = [r[sl] for r in st.e]
+        self.c = [[x[sl] for x in c] for c in st.c]
+        self.p = [[x[sl] for x in row] for row in st.p]
+
+
 def couple_step(st: ChainState, h: np.ndarray, cj, ws: np.ndarray) -> None:
     """Couple a segment (rows h (16, N): its family block, entry (i, j) in row 4i + j, symmetric)
     to the free end (eqs. 67–70): S = E + H11 (+ joint compliance), E' = H22 − H21 S⁻¹ H12,
     C' = C S⁻¹ H12, P' = P − C S⁻¹ Cᵀ. 2×2 closed form; near-singular S re-solved densely.
-    h may also be the symmetric (10, N) layout."""
+    h may also be the symmetric (10, N) layout. Long rows go in a few blocks of columns, each
+    through all ~80 operations of the step while its rows stay in the core's cache."""
     h = as16(h)
+    N = len(st.e[0])
+    blocks = max(1, round(N / _BLOCK))
+    if blocks == 1:
+        return _couple_block(st, h, cj, ws)
+    step = -(-N // blocks)
+    for s0 in range(0, N, step):
+        sl = slice(s0, min(N, s0 + step))
+        _couple_block(_View(st, sl), [r[sl] for r in h], None if cj is None else (cj[0][sl], cj[1][sl]),
+                      ws[:, :sl.stop - s0])
+
+
+def _couple_block(st, h, cj, ws) -> None:
+    """couple_step on rows h (16 of them) of one block of columns."""
     a, b, d, det, p, t = ws[0], ws[1], ws[2], ws[3], ws[4], ws[5]
     e = st.e
     np.add(e[0], h[0], out=a)
