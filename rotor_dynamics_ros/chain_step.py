@@ -66,8 +66,11 @@ class ChainState:
     entry an (N,) row: e = [E00, E01, E11], c[k] = [C_k0, C_k1] (retained k to the free end),
     p[k][j] = p[j][k] (the same array) between retained DOFs; keys[k] = (station, local DOF)."""
 
-    def __init__(self, N, max_retained):
-        self.pool = scratch("chain-state", (3 + 2 * max_retained + max_retained * (max_retained + 1) // 2, N))
+    def __init__(self, N, max_retained, rows=None):
+        """rows: optional storage, a sequence of (N,) rows in the order the state takes them
+        (e, then per retained DOF its 2 free-end rows and its new P entries); default: scratch."""
+        self.pool = rows if rows is not None else \
+            scratch("chain-state", (3 + 2 * max_retained + max_retained * (max_retained + 1) // 2, N))
         self.used = 3
         self.e = list(self.pool[:3])
         self.c, self.p, self.keys = [], [], []

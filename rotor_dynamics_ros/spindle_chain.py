@@ -102,18 +102,15 @@ def two_end_chain(piece_rows, n_pieces: int, N: int, out: np.ndarray) -> np.ndar
         return out
     h = as16(h)
     ws = scratch("chain-work", (15, N))
-    st = ChainState(N, 2)
+    # the state lives in out itself: e = T22, then end 1's (U, Ψ) as retained DOFs (T12 rows, T11)
+    order = [(2, 2), (2, 3), (3, 3), (0, 2), (0, 3), (0, 0), (1, 2), (1, 3), (0, 1), (1, 1)]
+    st = ChainState(N, 2, rows=[out[SYM_INDEX[i][j]] for i, j in order])
     for r, src in zip(st.e, (h[10], h[11], h[15])):
         r[:] = src
     st.retain((0, 0), (h[2], h[3]), [], h[0])
     st.retain((0, 1), (h[6], h[7]), [h[1]], h[5])
     for i in range(1, n_pieces):
         couple_step(st, piece_rows(i), None, ws)
-    (c00, c01), (c10, c11) = st.c
-    for (i, j), src in (((0, 0), st.p[0][0]), ((0, 1), st.p[0][1]), ((1, 1), st.p[1][1]),
-                        ((0, 2), c00), ((0, 3), c01), ((1, 2), c10), ((1, 3), c11),
-                        ((2, 2), st.e[0]), ((2, 3), st.e[1]), ((3, 3), st.e[2])):
-        out[SYM_INDEX[i][j]] = src
     return out
 
 
