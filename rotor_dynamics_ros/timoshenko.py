@@ -134,18 +134,21 @@ def _planar_end_matrices(sec: Section, omega, spin: float, loss_factor: float, n
     that det F is holomorphic in ω)."""
     c = 1.0 + 1j * loss_factor
     EI, kGA = sec.ei * c, sec.kga * c
+    L = sec.length
+    if np.ndim(sec.ei):  # one section per point (arrays aligned with omega, as _Sections)
+        EI, kGA, L = EI[:, None], kGA[:, None], sec.length[:, None]
     w2 = omega * omega
     J = sec.rho_i * (w2 - 2.0 * spin * omega)
     rAw2 = sec.rho_a * w2
-    a = EI * kGA
-    b = EI * rAw2 + kGA * J
-    cc = rAw2 * (J - kGA)
+    eI, kga = (EI[:, 0], kGA[:, 0]) if np.ndim(EI) == 2 else (EI, kGA)
+    a = eI * kga
+    b = eI * rAw2 + kga * J
+    cc = rAw2 * (J - kga)
     disc = np.sqrt(b * b - 4.0 * a * cc)
     disc = np.where((b.real * disc.real + b.imag * disc.imag) >= 0, disc, -disc)
     q = -0.5 * (b + disc)  # no cancellation (Numerical Recipes form)
     s = np.stack([q / a, cc / q], axis=-1)  # (n, 2): μ² roots
     mu = np.sqrt(s)  # principal root, Re μ >= 0
-    L = sec.length
     # columns: e^{μ1 (z−L)}, e^{μ2 (z−L)}, e^{−μ1 z}, e^{−μ2 z}
     m = np.concatenate([mu, -mu], axis=-1)  # (n, 4)
     decay = np.exp(-np.concatenate([mu, mu], axis=-1) * L)  # value at the far end

@@ -10,6 +10,7 @@ from dataclasses import replace
 import numpy as np
 
 from .timoshenko import Section
+from .timoshenko_roots import _Sections
 from .timoshenko_modes import (_first_elastic_estimate, _rigid_rotation, _store, cutoff,
                                damped_modes, family_modes, prefetch_families)
 
@@ -72,15 +73,18 @@ def _tails_multi(secs, Omega: float, n_modes, w_hi):
     spun = Omega != 0.0
     und = [replace(x, loss_factor=0.0) for x in secs]
     w = np.array([_tail_samples(u, Omega, n_modes, w_hi) for u in und])  # (s, 3)
-    spin = np.repeat([Omega, -Omega] if spun else [Omega], 3)
-    Ds, Fs, Mf, Mb = [], [], [], []
+    fams = 2 if spun else 1
+    Mf, Mb = [], []
     for u, wu in zip(und, w):
-        D, F = _planar_end_matrices(u, np.tile(wu, 2) if spun else wu, spin, 0.0)
-        Ds.append(D), Fs.append(F)
         hf, hb = modal_whirl(u, wu, Omega, n_modes, w_hi, False)
         Mf.append(hf), Mb.append(hb)
+    # the closed form at every section's samples in one call: points ordered section, family, sample
+    pts = np.repeat(np.arange(len(und)), 3 * fams)
+    wp = np.tile(w, (1, fams)).ravel()
+    spin = np.tile(np.repeat([Omega, -Omega][:fams], 3), len(und))
+    D, F = _planar_end_matrices(_Sections(und, pts), wp, spin, 0.0)
     # H = D F⁻¹ per sample (as timoshenko._planar_exact), frequency last: (s, families, 4, 4, 3)
-    Ht = np.linalg.solve(np.swapaxes(np.concatenate(Fs), 1, 2), np.swapaxes(np.concatenate(Ds), 1, 2))
+    Ht = np.linalg.solve(np.swapaxes(F, 1, 2), np.swapaxes(D, 1, 2))
     H = np.moveaxis(np.swapaxes(Ht, 1, 2).reshape(len(secs), -1, 3, 4, 4), 2, -1)
     Hf, Hb = H[:, 0], H[:, -1]
     Exx, Exy = 0.5 * (Hf + Hb), 0.5j * (Hf - Hb)
