@@ -6,7 +6,7 @@ a bearing inside a segment splits it there), their family-diagonal part where th
 that couples the whirl families after the holder (``spindle_chain``). The resulting 4×4 direct
 receptance at the holder's free end depends on speed and frequency but not on the tool, so it is kept
 in a bounded LRU keyed by (speed, frequency grid, method). A tool then costs its own segment
-receptances and one coupling chain of 4×4 solves per frequency (``coupling.tip_receptance``).
+receptances, their chain and one 4×4 coupling per frequency (``tip_coupling``).
 
 f = 0: every free–free segment receptance is singular there (rigid-body modes), but the supported
 assembly is not. Entries at exactly 0 Hz are computed as a static problem instead: the segments'
@@ -146,9 +146,9 @@ class Assembly:
 
     cache_size: number of (speed, frequency grid, method) entries kept (least recently used
     dropped). ``stats``: spindle_builds, cache_hits, cache_misses, tool_couplings.
-    tool_segment_cache_mb: byte bound of a second LRU holding tool-segment receptances per
-    (segment, speed, grid, method), so that swapping back to a tool already used at this speed
-    costs only its couplings (0 disables it).
+    tool_segment_cache_mb: byte bound of a second LRU holding each tool's chained segment
+    receptances per (tool sections, speed, grid, method), so that swapping back to a tool already
+    used at this speed costs only its coupling to the base (0 disables it).
     """
 
     def __init__(self, model, cache_size: int = 32, tool_segment_cache_mb: float = 96.0):
