@@ -9,23 +9,21 @@ in a bounded LRU keyed by (speed, frequency grid, method). A tool then costs its
 receptances, their chain and one 4×4 coupling per frequency (``tip_coupling``).
 
 f = 0: every free–free segment receptance is singular there (rigid-body modes), but the supported
-assembly is not. Entries at exactly 0 Hz are computed as a static problem instead: the segments'
-exact static Timoshenko stiffness (with the hysteretic factor 1 + iγ, which acts at 0 Hz too), the
-bearings' and joints' static stiffness, assembled and solved; gyroscopic terms vanish at ω = 0.
-This is the limit of the dynamic result as f -> 0.
+assembly is not. Entries at exactly 0 Hz are computed as a static problem instead
+(``assembly_static``), the limit of the dynamic result as f -> 0.
 """
 from __future__ import annotations
 
 import hashlib
 import math
-import threading
 from collections import OrderedDict
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from .checks import check_frequency_hz, check_speed_rpm
-from .bearings import bearing_static_stiffness, bearing_whirl_stiffness_t
+from .assembly_static import base_static_compliance, tool_static_compliance
+from .bearings import bearing_whirl_stiffness_t
 from .coupling import joint_compliance_t
 from .family_coupling import (from_family_t, station_from_family, tip_frf_from_family, tip_whirl_t,
                               to_family_t)
@@ -33,8 +31,7 @@ from .chain_step import UPPER_ROWS, SymmetricRows, scratch
 from .spindle_chain import Station, chain_free_end, two_end_chain
 from .tip_coupling import tip_symmetric
 from .timoshenko_modal_sum import modal_family_rows
-from .timoshenko import (RPM_TO_RAD_S, prepare_sections, section_of, segment_static_stiffness,
-                         segment_whirl_t)
+from .timoshenko import RPM_TO_RAD_S, prepare_sections, section_of, segment_whirl_t
 
 __all__ = ["Assembly", "ToolTipFrf", "METHODS"]
 
@@ -83,62 +80,6 @@ def _in_order(blocks, speed):
     """A segment's (H_f, H_b) in the order of the family coordinates (family_coupling.family_transform):
     at negative speed the H_b family whirls with the spin and comes first."""
     return blocks[::-1] if speed < 0 else blocks
-
-
-def _joint_static(joint) -> np.ndarray:
-    return np.diag([joint.translational_stiffness, joint.rotational_stiffness] * 2).astype(complex)
-
-
-def _static_tip_compliance(elements, springs, joints, base=None) -> np.ndarray:
-    """Static compliance (4, 4) at the last node of a chain.
-
-    elements: list of (node_a, node_b, K (8, 8)); springs: list of (node, K (4, 4)) to ground;
-    joints: list of (node_a, node_b, K (4, 4)) between nodes; base: (4, 4) stiffness to ground at
-    node 0 (a condensed base structure) or None.
-    """
-    n_nodes = 1 + max([b for _, b, _ in elements] + [b for _, b, _ in joints] + [0])
-    K = np.zeros((4 * n_nodes, 4 * n_nodes), dtype=complex)
-    for a, b, ke in elements:
-        idx = np.r_[4 * a:4 * a + 4, 4 * b:4 * b + 4]
-        K[np.ix_(idx, idx)] += ke
-    for node, ks in springs:
-        s = slice(4 * node, 4 * node + 4)
-        K[s, s] += ks
-    for a, b, kj in joints:
-        sa, sb = slice(4 * a, 4 * a + 4), slice(4 * b, 4 * b + 4)
-        K[sa, sa] += kj
-        K[sb, sb] += kj
-        K[sa, sb] -= kj
-        K[sb, sa] -= kj
-    if base is not None:
-        K[:4, :4] += base
-    rhs = np.zeros((4 * n_nodes, 4), dtype=complex)
-    rhs[-4:] = np.eye(4)
-    if np.linalg.cond(K) > 1e14:
-        raise ValueError("frequency_hz: f = 0 asks for the static compliance, but the assembly is not "
-                         "statically supported (its bearings leave a rigid-body motion free)")
-    return np.linalg.solve(K, rhs)[-4:]
-
-
-_STATIC: OrderedDict = OrderedDict()  # static (f = 0) solutions by content; speed-independent
-_STATIC_LOCK = threading.Lock()
-
-
-def _static_cached(key, solve):
-    """The static compliance for ``key`` (the geometry and static stiffnesses it depends on),
-    solved once per process (bounded LRU of 256); read-only (4, 4)."""
-    with _STATIC_LOCK:
-        hit = _STATIC.get(key)
-        if hit is not None:
-            _STATIC.move_to_end(key)
-            return hit
-    hit = solve()
-    hit.setflags(write=False)
-    with _STATIC_LOCK:
-        _STATIC[key] = hit
-        while len(_STATIC) > 256:
-            _STATIC.popitem(last=False)
-    return hit
 
 
 class Assembly:
@@ -243,7 +184,7 @@ class Assembly:
         elif np.any(pos):
             R[:, :, pos] = self._build_dynamic(speed, f[pos], method)
         if not np.all(pos):
-            R[:, :, ~pos] = to_family_t(self._build_static(speed)[:, :, None], np.sign(speed))
+            R[:, :, ~pos] = to_family_t(base_static_compliance(self.model, self._pieces, self._stations, speed, self._material)[:, :, None], np.sign(speed))
         self._stats["spindle_builds"] += 1
         R.setflags(write=False)
         self._cache[key] = R
@@ -320,33 +261,6 @@ class Assembly:
             joints[len(self._pieces)] = (Cj[0, 0], Cj[1, 1])
         return chain_free_end(rows, stations, joints, n, out)
 
-    def _static_chain(self, speed):
-        elements, springs, joints = [], [], []
-        node = 0
-        for i, seg in enumerate(self._pieces):
-            for b in self._stations[i]:
-                springs.append((node, bearing_static_stiffness(b, speed)))
-            elements.append((node, node + 1, segment_static_stiffness(seg, self._material(seg))))
-            node += 1
-        for b in self._stations[-1]:
-            springs.append((node, bearing_static_stiffness(b, speed)))
-        for j, seg in enumerate(self.model.holder_segments):
-            if j == 0 and self.model.holder_joint is not None:
-                joints.append((node, node + 1, _joint_static(self.model.holder_joint)))
-                node += 1
-            elements.append((node, node + 1, segment_static_stiffness(seg, self._material(seg))))
-            node += 1
-        return elements, springs, joints
-
-    def _build_static(self, speed):
-        """Static compliance (4, 4) at the holder's free end. It depends on the speed only through
-        the bearings' speed tables, so it is kept per set of static bearing stiffnesses."""
-        key = ("base", tuple(section_of(p, self._material(p)) for p in self._pieces),
-               tuple((i, bearing_static_stiffness(b, speed).tobytes()) for i, st in enumerate(self._stations)
-                     for b in st),
-               tuple(section_of(h, self._material(h)) for h in self.model.holder_segments), self.model.holder_joint)
-        return _static_cached(key, lambda: _static_tip_compliance(*self._static_chain(speed)))
-
     # ---- tools --------------------------------------------------------------------------------
     def _tool(self, tool):
         if isinstance(tool, str):
@@ -375,7 +289,7 @@ class Assembly:
             elif np.any(pos):
                 R[:, :, pos] = self._couple_tool(base[:, :, pos], tool, f[pos], speed, method)
             static_base = from_family_t(base[:, :, [np.argmin(f)]], np.sign(speed))[:, :, 0]
-            R[:, :, ~pos] = to_family_t(self._static_tool(static_base, tool)[:, :, None], np.sign(speed))
+            R[:, :, ~pos] = to_family_t(tool_static_compliance(static_base, tool, self._material)[:, :, None], np.sign(speed))
         self._stats["tool_couplings"] += 1
         H = tip_frf_from_family(R, np.sign(speed))
         H.setflags(write=False)
@@ -425,22 +339,3 @@ class Assembly:
             while self._seg_cache_bytes > self._seg_cache_limit:
                 self._seg_cache_bytes -= _nbytes(self._seg_cache.popitem(last=False)[1])
 
-    def _static_tool(self, base_compliance, tool):
-        key = ("tool", base_compliance.tobytes(), tuple(section_of(seg, self._material(seg)) for seg in tool.segments),
-               tool.joint)
-        return _static_cached(key, lambda: self._static_tool_solve(base_compliance, tool))
-
-    def _static_tool_solve(self, base_compliance, tool):
-        try:
-            Kb = np.linalg.inv(base_compliance)
-        except np.linalg.LinAlgError:
-            raise ValueError("frequency_hz: f = 0 asks for the static compliance, but the base "
-                             "structure is not statically supported") from None
-        elements, joints, node = [], [], 0
-        for j, seg in enumerate(tool.segments):
-            if j == 0 and tool.joint is not None:
-                joints.append((node, node + 1, _joint_static(tool.joint)))
-                node += 1
-            elements.append((node, node + 1, segment_static_stiffness(seg, self._material(seg))))
-            node += 1
-        return _static_tip_compliance(elements, [], joints, base=Kb)

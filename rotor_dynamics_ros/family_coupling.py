@@ -13,7 +13,8 @@ import numpy as np
 
 from . import batched as bt
 
-__all__ = ["tip_whirl_t", "couple_family_t", "to_family_t", "station_from_family", "tip_frf_from_family", "from_family_t", "family_transform", "modify2_t", "whirl_blocks_full", "WHIRL_T", "WHIRL_T_INV", "PLANAR_T"]
+__all__ = ["tip_whirl_t", "to_family_t", "station_from_family", "tip_frf_from_family", "from_family_t",
+           "family_transform", "modify2_t", "WHIRL_T", "WHIRL_T_INV", "PLANAR_T"]
 
 
 # ---- family coordinates ---------------------------------------------------------------------------
@@ -196,8 +197,7 @@ def _put(out, r, c, A, minus=False, base=None):
 
 
 def tip_whirl_t(R: np.ndarray, Hf: np.ndarray, Hb: np.ndarray, Cj: np.ndarray | None = None,
-                isotropic: bool = False, out: np.ndarray | None = None,
-                symmetric: bool = False) -> np.ndarray:
+                isotropic: bool = False, out: np.ndarray | None = None) -> np.ndarray:
     """tip_t in family coordinates: R (4, 4, n) the base's free-end receptance (``to_family_t``
     order), the segment's family blocks Hf, Hb (4, 4, n) on [U1, Ψ1, U2, Ψ2] (or anything whose
     [i, j] is entry (i, j)'s (n,) row, e.g. chain_step.SymmetricRows), an isotropic joint
@@ -207,11 +207,9 @@ def tip_whirl_t(R: np.ndarray, Hf: np.ndarray, Hb: np.ndarray, Cj: np.ndarray | 
     complement on the family partition, closed-form 2×2 inverses), entry by entry over frequency;
     ``isotropic`` (R itself family-diagonal, no bearing yet) reduces it to one 2×2 solve per
     family. Frequencies where a 2×2 pivot block is near singular are re-solved densely.
-    out: an optional (4, 4, n) complex result buffer (not R).
-    symmetric: R is complex-symmetric too, like the segment's blocks (reciprocity; in family
-    coordinates every bearing without cross terms and every isotropic joint keeps it so, see
-    Assembly), so is the result:
-    the transposed products are not formed (about a fifth fewer entry products)."""
+    out: an optional (4, 4, n) complex result buffer (not R). A complex-symmetric R (reciprocity)
+    has the cheaper ``tip_coupling.tip_symmetric``.
+    """
     n = R.shape[-1]
     bad = np.zeros(n, dtype=bool)
     ws = _arena(n)
@@ -229,35 +227,6 @@ def tip_whirl_t(R: np.ndarray, Hf: np.ndarray, Hb: np.ndarray, Cj: np.ndarray | 
         _put(out, 2, 2, _mm2(Ub, _mm2(_inv2(Sbb, bad, ws), G, ws), ws), base=_blk(Hb, 2, 2))
         out[:2, 2:] = 0.0
         out[2:, :2] = 0.0
-    elif symmetric:
-        Sfb, Sbf = _blk(R, 0, 2), _blk(R, 2, 0)
-        a = _inv2(Sff, bad, ws)
-        ws.give(Sff)
-        P1 = _mm2(a, Sfb, ws)
-        P2 = [[P1[0][0], P1[1][0]], [P1[0][1], P1[1][1]]]  # Sbf a = (a Sfb)ᵀ
-        Wm = _mm2_sym(Sbf, P1, ws, Sbb)  # Sbb − Sbf a Sfb
-        ws.give(Sbb)
-        w = _inv2(Wm, bad, ws)
-        _give_sym(ws, Wm)
-        wG = _mm2(w, G, ws)
-        P2F = _mm2(P2, F, ws)
-        Y = _mm2(w, P2F, ws)
-        ws.give(w)
-        aF, P1Y = _mm2(a, F, ws), _mm2(P1, Y, ws)
-        Xff = _plus(aF, P1Y, ws)
-        ws.give(aF, P1Y, a, Y)
-        t = _mm2_sym(Uf, Xff, ws, _blk(Hf, 2, 2))
-        _put(out, 0, 0, t)
-        _give_sym(ws, t)
-        ws.give(Xff)
-        # the segment blocks are symmetric too (Uf = Fᵀ), so Uf P1 = (P1ᵀ F)ᵀ = P2Fᵀ
-        t2 = _mm2([[P2F[0][0], P2F[1][0]], [P2F[0][1], P2F[1][1]]], wG, ws)
-        _put(out, 0, 2, t2)
-        out[2, 0], out[3, 0], out[2, 1], out[3, 1] = out[0, 2], out[0, 3], out[1, 2], out[1, 3]
-        ws.give(t2, P1, P2F)
-        t = _mm2_sym(Ub, wG, ws, _blk(Hb, 2, 2))
-        _put(out, 2, 2, t)
-        _give_sym(ws, t)
     else:
         Sfb, Sbf = _blk(R, 0, 2), _blk(R, 2, 0)
         # intermediate 2×2 blocks go back to the arena after their last use (ws.give), so the
@@ -303,73 +272,6 @@ def tip_whirl_t(R: np.ndarray, Hf: np.ndarray, Hb: np.ndarray, Cj: np.ndarray | 
     return out
 
 
-def _mm2_sym(A, B, ws, base):
-    """base − A B for a product known to be symmetric (reciprocity): the (1, 0) entry is the
-    (0, 1) one, so three entry products instead of four."""
-    out = [[None, None], [None, None]]
-    tmp = ws.tmp
-    for i, j in ((0, 0), (0, 1), (1, 1)):
-        c = np.multiply(A[i][0], B[0][j], out=ws.take())
-        np.multiply(A[i][1], B[1][j], out=tmp)
-        c += tmp
-        np.subtract(base[i][j], c, out=c)
-        out[i][j] = c
-    out[1][0] = out[0][1]
-    return out
-
-
-def _give_sym(ws, b):
-    """Release the three distinct rows of a symmetric block from _mm2_sym."""
-    ws.free.extend((b[1][1], b[0][1], b[0][0]))
-
-
-def couple_family_t(A: np.ndarray, B: np.ndarray, Cd=None, symmetric: bool = False) -> np.ndarray:
-    """Two-end coupling (eqs. 67–70) of one whirl family: A's end 2 to B's end 1, both (4, 4, n)
-    on the planar [U1, Ψ1, U2, Ψ2]; Cd: None or the joint's (translational, rotational)
-    compliances, each (n,). Returns C (4, 4, n), ends [A end 1, B end 2]:
-    C11 = A11 − A12 X A21, C12 = A12 X B12, C21 = B21 X A21, C22 = B22 − B21 X B12,
-    X = (A22 + B11 + C_j)⁻¹ (2×2, closed form; near-singular frequencies re-solved densely).
-    symmetric: A and B are symmetric (a family block of segments, reciprocity), so C is too:
-    C21 = C12ᵀ and the symmetric C11, C22 need three entries each (a quarter fewer products)."""
-    n = A.shape[-1]
-    bad = np.zeros(n, dtype=bool)
-    ws = _arena(n)
-    S = _plus(_blk(A, 2, 2), _blk(B, 0, 0), ws, Cd)
-    X = _inv2(S, bad, ws)
-    ws.give(S)
-    XA21, XB12 = _mm2(X, _blk(A, 2, 0), ws), _mm2(X, _blk(B, 0, 2), ws)
-    ws.give(X)
-    A12, B21 = _blk(A, 0, 2), _blk(B, 2, 0)
-    out = np.empty((4, 4, n), dtype=complex)
-    if symmetric:
-        for (r, U, V, base) in ((0, A12, XA21, _blk(A, 0, 0)), (2, B21, XB12, _blk(B, 2, 2))):
-            t = _mm2_sym(U, V, ws, base)
-            _put(out, r, r, t)
-            _give_sym(ws, t)
-        t = _mm2(A12, XB12, ws)
-        _put(out, 0, 2, t)
-        out[2, 0], out[3, 0], out[2, 1], out[3, 1] = out[0, 2], out[0, 3], out[1, 2], out[1, 3]
-        ws.give(t)
-    else:
-        for (r, c, U, V, base) in ((0, 0, A12, XA21, _blk(A, 0, 0)), (0, 2, A12, XB12, None),
-                                   (2, 0, B21, XA21, None), (2, 2, B21, XB12, _blk(B, 2, 2))):
-            t = _mm2(U, V, ws)
-            _put(out, r, c, t, base=base)
-            ws.give(t)
-    if np.any(bad):
-        Sb = A[2:, 2:][:, :, bad] + B[:2, :2][:, :, bad]
-        if Cd is not None:
-            Sb[0, 0] += Cd[0][bad]
-            Sb[1, 1] += Cd[1][bad]
-        rhs = np.concatenate([A[2:, :2][:, :, bad], B[:2, 2:][:, :, bad]], axis=1)
-        Y = np.moveaxis(np.linalg.solve(np.moveaxis(Sb, -1, 0), np.moveaxis(rhs, -1, 0)), 0, -1)
-        out[:2, :2, bad] = A[:2, :2][:, :, bad] - bt.mm(A[:2, 2:][:, :, bad], Y[:, :2])
-        out[:2, 2:, bad] = bt.mm(A[:2, 2:][:, :, bad], Y[:, 2:])
-        out[2:, :2, bad] = bt.mm(B[2:, :2][:, :, bad], Y[:, :2])
-        out[2:, 2:, bad] = B[2:, 2:][:, :, bad] - bt.mm(B[2:, :2][:, :, bad], Y[:, 2:])
-    return out
-
-
 def modify2_t(R: np.ndarray, idx, D: np.ndarray) -> np.ndarray:
     """Structural modification (eqs. 75–77) of a (4, 4, n) receptance by a dynamic stiffness
     D (2, 2, n) on the two DOFs idx: R − R[:, b] (I + D R[b, b])⁻¹ D R[b, :], by closed-form 2×2
@@ -401,12 +303,4 @@ def modify2_t(R: np.ndarray, idx, D: np.ndarray) -> np.ndarray:
         from .bearings import modify_general_t
 
         out[:, :, bad] = modify_general_t(R[:, :, bad], list(idx), D[:, :, bad])
-    return out
-
-
-def whirl_blocks_full(Hf: np.ndarray, Hb: np.ndarray, i: int, j: int) -> np.ndarray:
-    """The (4, 4, n) whirl-order block (end i, end j) of a segment from its family blocks."""
-    out = np.zeros((4, 4, Hf.shape[-1]), dtype=complex)
-    out[:2, :2] = Hf[2 * i:2 * i + 2, 2 * j:2 * j + 2]
-    out[2:, 2:] = Hb[2 * i:2 * i + 2, 2 * j:2 * j + 2]
     return out

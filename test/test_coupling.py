@@ -124,51 +124,30 @@ def test_whirl_block_coupling_equals_station_coupling():
     np.testing.assert_allclose(WHIRL_T @ WHIRL_T_INV, np.eye(4), atol=1e-15)
 
 
-def test_symmetric_family_coupling_equals_whole_beam():
-    """couple_family_t with the reciprocity shortcut (symmetric=True) on the two halves of a
-    spinning segment reproduces the closed form of the whole segment, family by family."""
-    from rotor_dynamics_ros.family_coupling import couple_family_t
+def test_two_end_family_chain_equals_whole_beam():
+    """spindle_chain.two_end_chain (both whirl families over [f | b] rows, the first end carried as
+    retained DOFs) on the two halves, and on three thirds, of a spinning segment reproduces the
+    closed form of the whole segment, family by family; and its (10, N) layout reads back as the
+    full symmetric block."""
+    from rotor_dynamics_ros.chain_step import UPPER_ROWS, SymmetricRows
+    from rotor_dynamics_ros.spindle_chain import two_end_chain
     from rotor_dynamics_ros.timoshenko import section_of, segment_whirl_t
 
     f = np.linspace(50.0, 4500.0, 300)
-    w, Om = 2 * np.pi * f, 30000.0 * 2 * np.pi / 60
-    half = segment_whirl_t(section_of(Segment(0.07, 0.05, 0.01), STEEL), w, Om, "exact")
+    n, w, Om = f.size, 2 * np.pi * f, 30000.0 * 2 * np.pi / 60
     whole = segment_whirl_t(section_of(Segment(0.14, 0.05, 0.01), STEEL), w, Om, "exact")
-    for H, W in zip(half, whole):
-        got = couple_family_t(H, H, symmetric=True)
-        plain = couple_family_t(H, H)
-        scale = np.abs(W).max(axis=(0, 1))
-        assert np.max(np.abs(got - W) / scale) < 1e-9
-        assert np.max(np.abs(got - plain) / scale) < 1e-12
-        np.testing.assert_array_equal(got, got.transpose(1, 0, 2))
-
-
-def test_symmetric_tip_coupling_equals_station_coupling():
-    """tip_whirl_t(symmetric=True) on a base that mixes the families but is reciprocal (an
-    anisotropic bearing kx ≠ ky, no cross terms, added by structural modification) against the
-    plain 4×4 station-order coupling tip_t, and the shortcut is refused nowhere it matters: the
-    result equals the general path."""
-    from rotor_dynamics_ros.bearings import modify_t
-    from rotor_dynamics_ros.coupling import tip_t
-    from rotor_dynamics_ros.family_coupling import from_family_t, tip_whirl_t, to_family_t
-    from rotor_dynamics_ros.timoshenko import section_of, segment_t, segment_whirl_t
-
-    f = np.linspace(50.0, 4500.0, 300)
-    w, Om = 2 * np.pi * f, 30000.0 * 2 * np.pi / 60
-    sec = section_of(Segment(0.12, 0.05, 0.01), STEEL)
-    B = segment_t(sec, w, Om, "exact")
-    Hf, Hb = segment_whirl_t(sec, w, Om, "exact")
-    base = segment_t(section_of(Segment(0.3, 0.08), STEEL), w, Om, "exact")[4:, 4:]
-    D = np.zeros((2, 2, f.size), dtype=complex)
-    D[0, 0], D[1, 1] = 5.5e7 + 10j * w, 7.5e7 + 10j * w  # bearing on (ux, uy), kx ≠ ky
-    base = modify_t(base, [0, 2], D)
-    ref = tip_t(base, B)
-    got = from_family_t(tip_whirl_t(to_family_t(base), Hf, Hb, symmetric=True))
-    plain = from_family_t(tip_whirl_t(to_family_t(base), Hf, Hb))
-    scale = np.abs(ref).max(axis=(0, 1))
-    assert np.max(np.abs(got - ref) / scale) < 1e-9
-    assert np.max(np.abs(got - plain) / scale) < 1e-9
-    assert np.max(np.abs(ref[0, 2]) / scale) > 1e-3  # the bearing really couples x and y
+    for parts in (2, 3):
+        piece = segment_whirl_t(section_of(Segment(0.14 / parts, 0.05, 0.01), STEEL), w, Om, "exact")
+        rows = np.concatenate([piece[0].reshape(16, n), piece[1].reshape(16, n)], axis=1)
+        for layout in (rows, rows[list(UPPER_ROWS)]):
+            C = two_end_chain(lambda i: layout, parts, 2 * n, np.empty((10, 2 * n), dtype=complex))
+            for fam, W in enumerate(whole):
+                got = SymmetricRows(C[:, fam * n:(fam + 1) * n])[:, :]
+                scale = np.abs(W).max(axis=(0, 1))
+                assert np.max(np.abs(got - W) / scale) < 1e-9, (parts, fam)
+                for a in range(4):
+                    for b in range(4):
+                        np.testing.assert_array_equal(SymmetricRows(C[:, fam * n:(fam + 1) * n])[a, b], got[a, b])
 
 
 @pytest.mark.parametrize("joint", [False, True])
