@@ -225,7 +225,7 @@ class Assembly:
         """Whether every bearing's family-coordinate dynamic stiffness is complex-symmetric at this
         speed (no cross terms, or kxy = −kyx when spinning), so that the base receptance is
         symmetric too (reciprocity; segments and isotropic joints always are) and the couplings
-        may skip the transposed products (``tip_whirl_t(symmetric=True)``). Kept per speed."""
+        may take the Schur-complement coupling (``tip_coupling.tip_symmetric``). Kept per speed."""
         hit = self._sym_cache.get(speed)
         if hit is None:
             hit = True
