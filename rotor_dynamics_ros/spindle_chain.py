@@ -153,9 +153,25 @@ def _final(st: ChainState, stations, n, R: np.ndarray) -> np.ndarray:
         if sta is not None:
             for i, j, d in sta.off:
                 D[dofs.index((s, i))][dofs.index((s, j))] = d
-    work = scratch("chain-final", (K * (K + 4) + 1, n))
-    A = work[:K * K].reshape(K, K, n)
-    X = work[K * K:K * (K + 4)].reshape(K, 4, n)
+    blocks = max(1, round(n / _FINAL_BLOCK))
+    step = -(-n // blocks)
+    work = scratch("chain-final", (K * (K + 4) + 1, step))
+    for s0 in range(0, n, step):  # in blocks of columns, so that each block's rows stay in cache
+        sl = slice(s0, min(n, s0 + step))
+        sub = lambda M: [[None if x is None else x[sl] for x in row] for row in M]  # noqa: E731
+        _final_block(sub(D), sub(Rbb), sub(Rbt), R[:, :, sl], work[:, :sl.stop - s0], K)
+    return R
+
+
+_FINAL_BLOCK = 4500  # columns per block of the deferred modification (2 blocks at 9001 frequencies)
+
+
+def _final_block(D, Rbb, Rbt, R, work, K):
+    """_final's modification on one block of columns: D, Rbb, Rbt nested lists of rows (None = 0),
+    R (4, 4, m) holding R_tt, updated in place; work (K (K + 4) + 1, m) scratch."""
+    m = R.shape[-1]
+    A = work[:K * K].reshape(K, K, m)
+    X = work[K * K:K * (K + 4)].reshape(K, 4, m)
     t = work[-1]
     nzA = _sparse_mm(D, Rbb, A, t)
     for k in range(K):
@@ -180,7 +196,6 @@ def _final(st: ChainState, stations, n, R: np.ndarray) -> np.ndarray:
             if x is not None:
                 np.negative(x, out=x)
     _sparse_mm(Rtb, Xs, R, t, accumulate=True)
-    return R
 
 
 def _sparse_mm(A, B, out, t, accumulate=False):
