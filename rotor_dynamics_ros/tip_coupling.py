@@ -19,6 +19,18 @@ from .chain_step import _invert_in_place, scratch
 
 __all__ = ["tip_symmetric"]
 
+_BLOCK = 4500  # columns per block (2 at 9001 frequencies)
+
+
+class _Cols:
+    """C[i, j] restricted to the columns sl (for anything indexable like chain_step.SymmetricRows)."""
+
+    def __init__(self, C, sl):
+        self.C, self.sl = C, sl
+
+    def __getitem__(self, key):
+        return self.C[key][self.sl]
+
 
 def _inv_sym(a0, a1, a2, out, ws):
     """Inverse of the symmetric 2×2 [[a0, a1], [a1, a2]] per frequency into the rows out (3);
@@ -72,6 +84,14 @@ def tip_symmetric(R: np.ndarray, Cf, Cb, Cj: np.ndarray | None = None, out: np.n
     n = R.shape[-1]
     if out is None:
         out = np.empty((4, 4, n), dtype=complex)
+    blocks = max(1, round(n / _BLOCK))
+    if blocks > 1:  # in blocks of columns, so that each block's rows stay in cache
+        step = -(-n // blocks)
+        for s0 in range(0, n, step):
+            sl = slice(s0, min(n, s0 + step))
+            tip_symmetric(R[:, :, sl], _Cols(Cf, sl), _Cols(Cb, sl), None if Cj is None else Cj[:, :, sl],
+                          out[:, :, sl])
+        return out
     w = scratch("tip-work", (36, n))
     it = iter(w)
 

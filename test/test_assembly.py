@@ -304,3 +304,23 @@ def test_chain_dense_fallbacks_agree_with_closed_forms(monkeypatch):
     monkeypatch.setattr(sc, "_solve_in_place", lambda *a: solve(*a, pivot_tol=10.0))
     dense = Assembly(model).tool_tip_frf("T1", 31000.0, f).R
     assert np.max(np.abs(dense - fast)) < 1e-8 * np.max(np.abs(fast))
+
+
+def test_column_blocks_do_not_change_the_result(monkeypatch):
+    """The chain coupling step, the deferred bearing modification and the tip coupling run long
+    frequency grids in blocks of columns (cache residency); with small blocks (several per call,
+    uneven last block) the tool-tip receptance is the same as in one block, at speed and at rest."""
+    import rotor_dynamics_ros.chain_step as cs
+    import rotor_dynamics_ros.spindle_chain as sc
+    import rotor_dynamics_ros.tip_coupling as tc
+
+    model = load_model(DEFAULT_MODEL_PATH)
+    f = GRID[: 333]
+    for speed in (0.0, 27000.0, -15000.0):
+        one = Assembly(model).tool_tip_frf("T1", speed, f)
+        with monkeypatch.context() as m:
+            m.setattr(cs, "_BLOCK", 97)
+            m.setattr(sc, "_FINAL_BLOCK", 61)
+            m.setattr(tc, "_BLOCK", 45)
+            blocked = Assembly(model).tool_tip_frf("T1", speed, f)
+        np.testing.assert_allclose(blocked.H, one.H, rtol=1e-12, atol=1e-12 * np.abs(one.H).max())
