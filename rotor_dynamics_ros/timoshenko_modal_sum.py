@@ -146,7 +146,7 @@ def _whirl_terms(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi, resid
     tt, rr = np.outer(t, t).ravel()[None], np.outer(rho, rho).ravel()[None]
     sh = _shared(w)
     w2 = sh.w2
-    g = _Scaled(sh.inv_w2, -1.0 / m)
+    g = _Scaled(sh.inv_w2, -1.0 / m, key="inv_w2")
     terms = [(tt, g, g)]  # rigid translation (eq. 55)
     if Oa == 0.0:
         g = _Scaled(sh.inv_w2, -1.0 / It)
@@ -177,7 +177,7 @@ def _whirl_terms(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi, resid
             gy = sgn * wn * wn / (Gam * w * (wn * wn - w2))
             terms.append((rr, (gx + gy)[None] + 0j, (gx - gy)[None] + 0j))
         else:  # the rotational rigid-body pole at ω = 0 of a spinning segment is simple
-            gy = _Scaled(sh.inv_w, sgn / Gam, odd=True)
+            gy = _Scaled(sh.inv_w, sgn / Gam, odd=True, key="inv_w")
             terms.append((rr, gy, gy))
     if residual:
         terms.extend(_residual_terms(sec, Omega, n_modes, None if n_modes is not None else w_hi, w, w2))
@@ -191,10 +191,10 @@ def _residual_terms(sec: Section, Omega: float, n_modes, w_hi, w: np.ndarray, w2
     G0, G2, X1, X3 = tail_coefficients(sec, float(Omega), n_modes, w_hi)
     c = 1.0 + 1j * sec.loss_factor
     S = np.stack([G0.ravel(), G2.ravel()])
-    gxx = _Tail(_shared(w).tail(c, False), False)
+    gxx = _Tail(_shared(w).tail(c, False), False, c)
     if Omega == 0.0:  # X1 = X3 = 0
         return [(S, gxx, gxx)]
-    gxy = _Tail(_shared(w).tail(c, True), True)
+    gxy = _Tail(_shared(w).tail(c, True), True, c)
     return [(S, gxx, gxx), (np.stack([X1.ravel(), X3.ravel()]), gxy, gxy)]
 
 
@@ -208,6 +208,32 @@ class _Shared:
         self.inv_w2 = 1.0 / self.w2
         self.inv_w = 1.0 / w
         self._tails = {}
+        self._rows, self._rows_c = None, None
+
+    def rows_buffer(self, c, extra):
+        """(6 + extra, 2n) complex: rows 0–5 the frequency functions every segment of loss factor
+        c shares, [f | b] per row and filled once: 1/ω² (even), 1/ω (odd: b = −f), the residual's
+        (1/c, ω²/c²) (even) and (ω/c, ω³/c²) (odd); rows 6… free for a segment's own terms."""
+        n = self.w.size
+        buf = getattr(self, "_rows", None)
+        if buf is None or buf.shape[0] < 6 + extra:
+            old, buf = buf, np.empty((max(6 + extra, 24), 2 * n), dtype=complex)
+            if old is not None and self._rows_c == c:
+                buf[:6] = old[:6]
+            else:
+                self._rows_c = None
+            self._rows = buf
+        if self._rows_c != c:
+            for r, (row, odd) in enumerate(((self.inv_w2, False), (self.inv_w, True),
+                                            *((x, False) for x in self.tail(c, False)),
+                                            *((x, True) for x in self.tail(c, True)))):
+                buf[r, :n] = row
+                if odd:
+                    np.negative(row, out=buf[r, n:])
+                else:
+                    buf[r, n:] = row
+            self._rows_c = c
+        return buf
 
     def tail(self, c, odd):
         """(2, n) complex: (1/c, ω²/c²) (the R_xx rows), or (ω/c, ω³/c²) (−iR_xy) if odd."""
@@ -245,8 +271,8 @@ class _Scaled:
     """A frequency function that is a shared real row times a constant, written by ``_combine``
     straight into its scratch (as ``_Poles``); odd: g_b = −g_f, else g_b = g_f."""
 
-    def __init__(self, row, factor, odd=False):
-        self.row, self.factor, self.odd = row, factor, odd
+    def __init__(self, row, factor, odd=False, key=None):
+        self.row, self.factor, self.odd, self.key = row, factor, odd, key
         self.shape = (1, row.size)
 
     def fill(self, gf, gb):
@@ -263,8 +289,8 @@ class _Tail:
     ``_Poles``): rows (1/c, ω²/c²) of R_xx with g_b = g_f, or rows (ω/c, ω³/c²) of −iR_xy with
     g_b = −g_f (odd); c = 1 + iγ; rows from ``_Shared.tail``."""
 
-    def __init__(self, rows, odd):
-        self.rows, self.odd = rows, odd
+    def __init__(self, rows, odd, c=None):
+        self.rows, self.odd, self.c = rows, odd, c
         self.shape = rows.shape
 
     def fill(self, gf, gb):
@@ -289,6 +315,16 @@ def _scratch(m, k):
     return buf[:m * k].reshape(m, k)  # contiguous, so reshapes stay views
 
 
+def _fill_families(Gw, terms, starts):
+    """Write the terms' frequency functions into Gw (m, 2, n): row r's g_f and g_b."""
+    for r, (_, gf, gb) in zip(starts, terms):
+        q = gf.shape[0]
+        if isinstance(gf, _LAZY):
+            gf.fill(Gw[r:r + q, 0], Gw[r:r + q, 1])
+        else:
+            Gw[r:r + q, 0], Gw[r:r + q, 1] = gf, gb
+
+
 def _combine(terms, n, same, out=None, rows=None):
     """Σ shapes.T g as one matrix product over (terms × frequency), both whirl families at once:
     (H_f, H_b), each (4, 4, n), frequency last (views of one (16, 2, n) result). out: optional
@@ -310,13 +346,7 @@ def _combine(terms, n, same, out=None, rows=None):
             else:
                 G[r:r + q] = gf
     else:
-        Gw = G[:m].reshape(m, 2, n)
-        for r, (_, gf, gb) in zip(starts, terms):
-            q = gf.shape[0]
-            if isinstance(gf, _LAZY):
-                gf.fill(Gw[r:r + q, 0], Gw[r:r + q, 1])
-            else:
-                Gw[r:r + q, 0], Gw[r:r + q, 1] = gf, gb
+        _fill_families(G[:m].reshape(m, 2, n), terms, starts)
     r_out = 16 if rows is None else len(rows)
     o = None if out is None else out[:r_out * k].reshape(r_out, k)
     if real:
@@ -343,6 +373,54 @@ def _combine(terms, n, same, out=None, rows=None):
     return H[:, 0].reshape(4, 4, n), H[:, 1].reshape(4, 4, n)
 
 
+_SHARED_ROW = {"inv_w2": 0, "inv_w": 1}
+
+
+def _combine_shared(terms, sh, rows, out=None):
+    """_combine for both families (Ω ≠ 0) as the entries ``rows`` (len(rows), 2n), with the
+    frequency functions the segments share (rigid-body 1/ω², 1/ω, the residual rows) taken from
+    ``sh.rows_buffer`` as they are, their constants moved into the product's coefficients: only the
+    segment's own rows (its modes, the nutation term) are written per segment. None if a term does
+    not fit (then the caller uses _combine)."""
+    n = sh.w.size
+    coef = np.zeros((6, 16))
+    own = []
+    c_seen = None
+    for S, gf, gb in terms:
+        if isinstance(gf, _Scaled) and gf.key in _SHARED_ROW:
+            coef[_SHARED_ROW[gf.key]] += gf.factor * S[0]
+        elif isinstance(gf, _Tail) and gf.c is not None and c_seen in (None, gf.c):
+            c_seen = gf.c
+            coef[4 if gf.odd else 2] += S[0]
+            coef[5 if gf.odd else 3] += S[1]
+        elif isinstance(gf, (_Tail, _Scaled)):
+            return None
+        else:
+            own.append((S, gf, gb))
+    S_own = np.concatenate([S for S, _, _ in own]) if own else np.zeros((0, 16))
+    starts = np.cumsum([0] + [S.shape[0] for S, _, _ in own])
+    m = S_own.shape[0]
+    cx = [(6 + r, S.shape[0]) for r, (S, _, _) in zip(starts, own) if np.iscomplexobj(S)]
+    mc = sum(q for _, q in cx)
+    real = 3 * mc <= 6 + m
+    G = sh.rows_buffer(c_seen if c_seen is not None else 1.0, m + mc * real)
+    _fill_families(G[6:6 + m].reshape(m, 2, n), own, starts)
+    St = np.concatenate([coef, S_own]).T[list(rows)]  # (r_out, 6 + m)
+    r_out, k = St.shape[0], 2 * n
+    o = None if out is None else out[:r_out * k].reshape(r_out, k)
+    if real:  # as in _combine: one real product on the interleaved views
+        A = np.empty((r_out, 6 + m + mc))
+        A[:, :6 + m] = St.real
+        j = 6 + m
+        for r, q in cx:
+            np.multiply(G[r:r + q], 1j, out=G[j:j + q])
+            A[:, j:j + q] = St[:, r:r + q].imag
+            j += q
+        Gv = G[:6 + m + mc]
+        return np.matmul(A, Gv.view(float), out=None if o is None else o.view(float)).view(complex)
+    return np.matmul(np.ascontiguousarray(St.astype(complex)), G[:6 + m], out=o)
+
+
 def modal_whirl(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi: float, residual: bool,
                 out=None):
     """The modal sum as whirl receptances (H_f, H_b), each (4, 4, n) on [U1, Ψ1, U2, Ψ2],
@@ -361,6 +439,10 @@ def modal_family_rows(sec: Section, w: np.ndarray, Omega: float, rows, out=None)
 
     w_hi = max(_W_HI_FACTOR * float(w.max()), 2.0 * np.pi * 2000.0)
     terms, same = _whirl_terms(sec, w, Omega, None, w_hi, True)
+    if not same:
+        H = _combine_shared(terms, _shared(w), rows, out)
+        if H is not None:
+            return H
     return _combine(terms, w.size, same, out, rows)
 
 

@@ -387,3 +387,38 @@ def test_residual_tails_batched_over_sections_equal_one_by_one():
                 assert np.abs(X1).max() > 0
                 np.testing.assert_allclose((Exy[0] - Mxy[..., 0]).imag / w, X1 + w * w * X3,
                                            rtol=0, atol=1e-2 * np.abs(X1).max())
+
+
+@pytest.mark.parametrize("speed_rpm", [31000.0, -18000.0])
+def test_family_rows_with_shared_frequency_functions_equal_the_station_receptance(speed_rpm):
+    """modal_family_rows (the assembly's path: the rigid-body and residual frequency functions kept
+    once per frequency axis, their constants in the product) gives the same entries as the public
+    segment_receptance, for segments of two materials in turn (so the shared residual rows are
+    refilled for each loss factor) and a hollow one."""
+    from rotor_dynamics_ros.chain_step import UPPER_ROWS
+    from rotor_dynamics_ros.family_coupling import to_family_t
+    from rotor_dynamics_ros.timoshenko import RPM_TO_RAD_S, prepare_sections, section_of
+    from rotor_dynamics_ros.timoshenko_modal_sum import modal_family_rows
+
+    soft = Material(density=7800.0, youngs_modulus=2.1e11, poisson_ratio=0.29, loss_factor=0.02)
+    f = np.linspace(5.0, 4500.0, 700)
+    w = 2 * np.pi * f
+    n = f.size
+    segs = ((Segment(0.23, 0.09), STEEL), (Segment(0.12, 0.05, 0.02), soft),
+            (Segment(0.055, 0.022), STEEL), (Segment(0.3, 0.06), soft))
+    secs = [section_of(seg, mat) for seg, mat in segs]
+    prepare_sections(secs, w, speed_rpm * RPM_TO_RAD_S)  # as the assembly: eigen-solutions and tails first,
+    rows = [modal_family_rows(x, w, speed_rpm * RPM_TO_RAD_S, UPPER_ROWS).copy() for x in secs]  # then in turn
+    for (seg, mat), got in zip(segs, rows):
+        R = np.moveaxis(segment_receptance(seg, mat, f, speed_rpm), 0, -1)  # (8, 8, n) station order
+        sign = np.sign(speed_rpm)
+        for fam, half in ((0, slice(0, n)), (1, slice(n, 2 * n))):
+            blk = np.empty((4, 4, n), dtype=complex)
+            for a, (ea, da) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1))):  # [U1, Ψ1, U2, Ψ2]
+                for b, (eb, db) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1))):
+                    Rw = to_family_t(R[4 * ea:4 * ea + 4, 4 * eb:4 * eb + 4], sign)
+                    blk[a, b] = Rw[2 * fam + da, 2 * fam + db]
+            ref = blk.reshape(16, n)[list(UPPER_ROWS)]
+            # at Ω < 0 the family whirling with the spin is H_b: the assembly reorders, this does not
+            mine = got[:, half] if speed_rpm > 0 else got[:, [slice(n, 2 * n), slice(0, n)][fam]]
+            assert np.max(np.abs(mine - ref)) < 1e-10 * np.max(np.abs(ref)), (seg, fam)
