@@ -37,6 +37,7 @@ __all__ = ["Assembly", "ToolTipFrf", "METHODS"]
 
 METHODS = ("analytical", "exact")
 _Z_TOL = 1e-9  # m: a bearing this close to a segment end sits at that end
+_LOWER_ROWS = tuple(4 * (r % 4) + r // 4 for r in UPPER_ROWS)  # the transposed entries
 
 
 class _OnDemand:
@@ -199,7 +200,7 @@ class Assembly:
 
     def _omega(self, f):
         """2π f (rad/s) as one array per frequency grid, so that the modal sums of a build share
-        their frequency functions (timoshenko_modal_sum._shared keys them on the array)."""
+        their frequency functions (modal_functions.shared keys them on the array)."""
         w = self._w_cache
         if w is None or w[0] is not f:
             w = self._w_cache = (f, 2.0 * np.pi * f)
@@ -219,7 +220,10 @@ class Assembly:
                 return np.concatenate([H, H], axis=1)
             return np.concatenate([H[:, n:], H[:, :n]], axis=1)
         Hf, Hb = self._segment(seg, f, speed, method, buf)
-        return np.concatenate([Hf.reshape(16, n)[list(UPPER_ROWS)], Hb.reshape(16, n)[list(UPPER_ROWS)]], axis=1)
+        # the closed form is symmetric only to rounding, which the chain amplifies for a very short
+        # piece (a bearing ~1 µm from a segment end): the mean of the two triangles, not one of them
+        return np.concatenate([0.5 * (H.reshape(16, n)[list(UPPER_ROWS)] + H.reshape(16, n)[list(_LOWER_ROWS)])
+                               for H in (Hf, Hb)], axis=1)
 
     def _symmetric(self, speed) -> bool:
         """Whether every bearing's family-coordinate dynamic stiffness is complex-symmetric at this

@@ -4,17 +4,17 @@ modes from the closed form, all summed in one real matrix product over frequency
 docs/physics.md for the derivation and the measured convergence."""
 from __future__ import annotations
 
-import threading
 from dataclasses import replace
 
 import numpy as np
 
+from .modal_functions import LAZY, Poles, Scaled, Tail, scratch, shared
 from .timoshenko import Section
 from .timoshenko_roots import _Sections
 from .timoshenko_modes import (_first_elastic_estimate, _rigid_rotation, _store, cutoff,
                                damped_modes, family_modes, prefetch_families)
 
-__all__ = ["modal_whirl", "modal_blocks", "modal_station", "tail_coefficients", "prefetch_tails"]
+__all__ = ["modal_whirl", "modal_family_rows", "modal_blocks", "modal_station", "tail_coefficients", "prefetch_tails"]
 
 
 _TAILS: dict = {}  # (section, Ω, n_modes, w_hi) -> (G0, G2, X1, X3)
@@ -110,24 +110,8 @@ def _whirl_family(p, phi, d, w, s):
     to R_xy (eqs. 51–54, 60–63), i.e. φφᵀ/(d(p − sω)) to H_f = R_xx − iR_xy and φφᵀ/(d(p + sω))
     to H_b = R_xx + iR_xy."""
     S = (phi[:, :, None] * phi[:, None, :]).reshape(-1, 16)
-    poles = _Poles(d * p, s * d, w)
+    poles = Poles(d * p, s * d, w)
     return S, poles, poles
-
-
-class _Poles:
-    """The frequency functions 1/(dp ∓ sdω) of a family's modal terms, written by ``_combine``
-    straight into its (m, 2, n) scratch (no (m, n) temporaries and no concatenation copy)."""
-
-    def __init__(self, dp, sd, w):
-        self.dp, self.sd, self.w = dp[:, None], sd[:, None], w[None, :]
-        self.shape = (dp.size, w.size)
-
-    def fill(self, gf, gb):
-        np.multiply(self.sd, self.w, out=gb)
-        np.subtract(self.dp, gb, out=gf)
-        np.add(self.dp, gb, out=gb)
-        np.reciprocal(gf, out=gf)
-        np.reciprocal(gb, out=gb)
 
 
 def _whirl_terms(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi, residual: bool):
@@ -144,12 +128,12 @@ def _whirl_terms(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi, resid
     rho, mA0, mI0 = _rigid_rotation(sec)
     It = mA0 + mI0
     tt, rr = np.outer(t, t).ravel()[None], np.outer(rho, rho).ravel()[None]
-    sh = _shared(w)
+    sh = shared(w)
     w2 = sh.w2
-    g = _Scaled(sh.inv_w2, -1.0 / m, key="inv_w2")
+    g = Scaled(sh.inv_w2, -1.0 / m, key="inv_w2")
     terms = [(tt, g, g)]  # rigid translation (eq. 55)
     if Oa == 0.0:
-        g = _Scaled(sh.inv_w2, -1.0 / It)
+        g = Scaled(sh.inv_w2, -1.0 / It)
         terms.append((rr, g, g))  # rigid rotation (eq. 56)
         wr, d, k, phi = n0.omega, n0.d, n0.k, n0.phi
         p2 = wr * wr * (1.0 + 1j * gam * 2.0 * k / np.where(wr * d > 0, wr * d, 1.0))
@@ -177,7 +161,7 @@ def _whirl_terms(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi, resid
             gy = sgn * wn * wn / (Gam * w * (wn * wn - w2))
             terms.append((rr, (gx + gy)[None] + 0j, (gx - gy)[None] + 0j))
         else:  # the rotational rigid-body pole at ω = 0 of a spinning segment is simple
-            gy = _Scaled(sh.inv_w, sgn / Gam, odd=True, key="inv_w")
+            gy = Scaled(sh.inv_w, sgn / Gam, odd=True, key="inv_w")
             terms.append((rr, gy, gy))
     if residual:
         terms.extend(_residual_terms(sec, Omega, n_modes, None if n_modes is not None else w_hi, w, w2))
@@ -191,135 +175,18 @@ def _residual_terms(sec: Section, Omega: float, n_modes, w_hi, w: np.ndarray, w2
     G0, G2, X1, X3 = tail_coefficients(sec, float(Omega), n_modes, w_hi)
     c = 1.0 + 1j * sec.loss_factor
     S = np.stack([G0.ravel(), G2.ravel()])
-    gxx = _Tail(_shared(w).tail(c, False), False, c)
+    gxx = Tail(shared(w).tail(c, False), False, c)
     if Omega == 0.0:  # X1 = X3 = 0
         return [(S, gxx, gxx)]
-    gxy = _Tail(_shared(w).tail(c, True), True, c)
+    gxy = Tail(shared(w).tail(c, True), True, c)
     return [(S, gxx, gxx), (np.stack([X1.ravel(), X3.ravel()]), gxy, gxy)]
-
-
-class _Shared:
-    """Frequency functions that every segment of a build shares, for one frequency axis w (n,)
-    rad/s: ω², 1/ω², 1/ω and the residual's rows per loss factor (``tail``)."""
-
-    def __init__(self, w):
-        self.w = w
-        self.w2 = w * w
-        self.inv_w2 = 1.0 / self.w2
-        self.inv_w = 1.0 / w
-        self._tails = {}
-        self._rows, self._rows_c = None, None
-
-    def rows_buffer(self, c, extra):
-        """(6 + extra, 2n) complex: rows 0–5 the frequency functions every segment of loss factor
-        c shares, [f | b] per row and filled once: 1/ω² (even), 1/ω (odd: b = −f), the residual's
-        (1/c, ω²/c²) (even) and (ω/c, ω³/c²) (odd); rows 6… free for a segment's own terms."""
-        n = self.w.size
-        buf = getattr(self, "_rows", None)
-        if buf is None or buf.shape[0] < 6 + extra:
-            old, buf = buf, np.empty((max(6 + extra, 24), 2 * n), dtype=complex)
-            if old is not None and self._rows_c == c:
-                buf[:6] = old[:6]
-            else:
-                self._rows_c = None
-            self._rows = buf
-        if self._rows_c != c:
-            for r, (row, odd) in enumerate(((self.inv_w2, False), (self.inv_w, True),
-                                            *((x, False) for x in self.tail(c, False)),
-                                            *((x, True) for x in self.tail(c, True)))):
-                buf[r, :n] = row
-                if odd:
-                    np.negative(row, out=buf[r, n:])
-                else:
-                    buf[r, n:] = row
-            self._rows_c = c
-        return buf
-
-    def tail(self, c, odd):
-        """(2, n) complex: (1/c, ω²/c²) (the R_xx rows), or (ω/c, ω³/c²) (−iR_xy) if odd."""
-        key = (c, odd)
-        rows = self._tails.get(key)
-        if rows is None:
-            rows = np.empty((2, self.w.size), dtype=complex)
-            if odd:
-                np.multiply(self.w, 1.0 / c, out=rows[0])
-                np.multiply(self.w2 * self.w, 1.0 / (c * c), out=rows[1])
-            else:
-                rows[0] = 1.0 / c
-                np.multiply(self.w2, 1.0 / (c * c), out=rows[1])
-            rows.setflags(write=False)
-            self._tails[key] = rows
-        return rows
-
-
-def _shared(w) -> _Shared:
-    """The thread's _Shared for this very array w (the last two arrays passed are kept: a build
-    passes one frequency axis to every segment, the residual fit its own 3 samples)."""
-    kept = getattr(_LOCAL, "shared", None)
-    if kept is None:
-        kept = _LOCAL.shared = []
-    for sh in kept:
-        if sh.w is w:
-            return sh
-    sh = _Shared(w)
-    kept.insert(0, sh)
-    del kept[2:]
-    return sh
-
-
-class _Scaled:
-    """A frequency function that is a shared real row times a constant, written by ``_combine``
-    straight into its scratch (as ``_Poles``); odd: g_b = −g_f, else g_b = g_f."""
-
-    def __init__(self, row, factor, odd=False, key=None):
-        self.row, self.factor, self.odd, self.key = row, factor, odd, key
-        self.shape = (1, row.size)
-
-    def fill(self, gf, gb):
-        np.multiply(self.row, self.factor, out=gf[0])
-        if gb is not None:
-            if self.odd:
-                np.negative(gf, out=gb)
-            else:
-                np.copyto(gb, gf)
-
-
-class _Tail:
-    """The residual's frequency functions, written by ``_combine`` straight into its scratch (as
-    ``_Poles``): rows (1/c, ω²/c²) of R_xx with g_b = g_f, or rows (ω/c, ω³/c²) of −iR_xy with
-    g_b = −g_f (odd); c = 1 + iγ; rows from ``_Shared.tail``."""
-
-    def __init__(self, rows, odd, c=None):
-        self.rows, self.odd, self.c = rows, odd, c
-        self.shape = rows.shape
-
-    def fill(self, gf, gb):
-        np.copyto(gf, self.rows)
-        if gb is not None:
-            if self.odd:
-                np.negative(self.rows, out=gb)
-            else:
-                np.copyto(gb, self.rows)
-
-
-_LOCAL = threading.local()
-_LAZY = (_Poles, _Tail, _Scaled)
-
-
-def _scratch(m, k):
-    """A reused (m, k) complex buffer of this thread for the frequency functions (a fresh one each
-    call would page-fault through megabytes)."""
-    buf = getattr(_LOCAL, "g", None)
-    if buf is None or buf.size < m * k:
-        buf = _LOCAL.g = np.empty(max(m, 32) * k, dtype=complex)
-    return buf[:m * k].reshape(m, k)  # contiguous, so reshapes stay views
 
 
 def _fill_families(Gw, terms, starts):
     """Write the terms' frequency functions into Gw (m, 2, n): row r's g_f and g_b."""
     for r, (_, gf, gb) in zip(starts, terms):
         q = gf.shape[0]
-        if isinstance(gf, _LAZY):
+        if isinstance(gf, LAZY):
             gf.fill(Gw[r:r + q, 0], Gw[r:r + q, 1])
         else:
             Gw[r:r + q, 0], Gw[r:r + q, 1] = gf, gb
@@ -337,11 +204,11 @@ def _combine(terms, n, same, out=None, rows=None):
     cx = [(r, s.shape[0]) for r, (s, _, _) in zip(starts, terms) if np.iscomplexobj(s)]
     mc = sum(q for _, q in cx)
     real = 3 * mc <= m  # mostly real shapes (all at Ω = 0 and undamped): see below
-    G = _scratch(m + mc * real, k)
+    G = scratch(m + mc * real, k)
     if same:
         for r, (_, gf, _) in zip(starts, terms):
             q = gf.shape[0]
-            if isinstance(gf, _LAZY):
+            if isinstance(gf, LAZY):
                 gf.fill(G[r:r + q], None)
             else:
                 G[r:r + q] = gf
@@ -387,13 +254,13 @@ def _combine_shared(terms, sh, rows, out=None):
     own = []
     c_seen = None
     for S, gf, gb in terms:
-        if isinstance(gf, _Scaled) and gf.key in _SHARED_ROW:
+        if isinstance(gf, Scaled) and gf.key in _SHARED_ROW:
             coef[_SHARED_ROW[gf.key]] += gf.factor * S[0]
-        elif isinstance(gf, _Tail) and gf.c is not None and c_seen in (None, gf.c):
+        elif isinstance(gf, Tail) and gf.c is not None and c_seen in (None, gf.c):
             c_seen = gf.c
             coef[4 if gf.odd else 2] += S[0]
             coef[5 if gf.odd else 3] += S[1]
-        elif isinstance(gf, (_Tail, _Scaled)):
+        elif isinstance(gf, (Tail, Scaled)):
             return None
         else:
             own.append((S, gf, gb))
@@ -440,7 +307,7 @@ def modal_family_rows(sec: Section, w: np.ndarray, Omega: float, rows, out=None)
     w_hi = max(_W_HI_FACTOR * float(w.max()), 2.0 * np.pi * 2000.0)
     terms, same = _whirl_terms(sec, w, Omega, None, w_hi, True)
     if not same:
-        H = _combine_shared(terms, _shared(w), rows, out)
+        H = _combine_shared(terms, shared(w), rows, out)
         if H is not None:
             return H
     return _combine(terms, w.size, same, out, rows)
