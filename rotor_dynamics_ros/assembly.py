@@ -103,7 +103,7 @@ class Assembly:
         self._cache: OrderedDict = OrderedDict()
         self._seg_cache: OrderedDict = OrderedDict()
         self._sym_cache: dict = {}
-        self._w_cache = None
+        self._w_cache: dict = {}
         self._seg_cache_limit = int(tool_segment_cache_mb * 2 ** 20)
         self._seg_cache_bytes = 0
         self._stats = dict(spindle_builds=0, cache_hits=0, cache_misses=0, tool_couplings=0)
@@ -198,22 +198,26 @@ class Assembly:
         return _in_order(segment_whirl_t(sec, 2.0 * np.pi * f, speed * RPM_TO_RAD_S, method, out=out),
                          speed)
 
-    def _omega(self, f):
-        """2π f (rad/s) as one array per frequency grid, so that the modal sums of a build share
-        their frequency functions (modal_functions.shared keys them on the array)."""
-        w = self._w_cache
-        if w is None or w[0] is not f:
-            w = self._w_cache = (f, 2.0 * np.pi * f)
-        return w[1]
+    def _omega(self, f, grid):
+        """2π f (rad/s) as one array per frequency grid (``grid`` = _grid_key(f)), so that the modal
+        sums of a build, and of later tools on the same grid, share their frequency functions
+        (modal_functions.shared keys them on the array)."""
+        w = self._w_cache.get(grid)
+        if w is None:
+            if len(self._w_cache) >= 4:
+                self._w_cache.clear()
+            w = self._w_cache[grid] = 2.0 * np.pi * f
+            w.setflags(write=False)
+        return w
 
-    def _family_rows(self, seg, f, speed, method, buf):
+    def _family_rows(self, seg, f, speed, method, buf, grid):
         """The segment's two family blocks as their 10 distinct rows (``chain_step.SymmetricRows``
         layout) over both families, (10, 2n) [family 0 | family 1] in the order of the family
         coordinates (``_in_order``); the analytical sum writes them straight into ``buf`` (≥ 32 n)."""
         n = f.size
         if method == "analytical":
             sec = section_of(seg, self._material(seg))
-            H = modal_family_rows(sec, self._omega(f), speed * RPM_TO_RAD_S, UPPER_ROWS, buf)
+            H = modal_family_rows(sec, self._omega(f, grid), speed * RPM_TO_RAD_S, UPPER_ROWS, buf)
             if speed > 0:
                 return H
             if speed == 0:
@@ -253,7 +257,8 @@ class Assembly:
         prepare_sections(secs, 2.0 * np.pi * f, speed * RPM_TO_RAD_S, method)  # all roots at once
         n = f.size
         seg_buf = scratch("assembly-segment", (32 * n,))  # each piece's blocks, used once
-        rows = lambda i: self._family_rows(pieces[i], f, speed, method, seg_buf)  # noqa: E731
+        grid = self._grid_key(f)
+        rows = lambda i: self._family_rows(pieces[i], f, speed, method, seg_buf, grid)  # noqa: E731
 
         stations = []
         for st in (*self._stations, *([] for _ in self.model.holder_segments)):
@@ -320,7 +325,8 @@ class Assembly:
         """(10, 2n) two-end family rows (``chain_step.SymmetricRows`` layout) of the tool's
         segments joined end to end (``spindle_chain.two_end_chain``), kept in the tool LRU."""
         secs = tuple(section_of(seg, self._material(seg)) for seg in tool.segments)
-        key = ("chain", secs, speed, self._grid_key(f), method)
+        grid = self._grid_key(f)
+        key = ("chain", secs, speed, grid, method)
         hit = self._seg_cache.get(key)
         if hit is not None:
             self._seg_cache.move_to_end(key)
@@ -328,7 +334,7 @@ class Assembly:
         prepare_sections(list(secs), 2.0 * np.pi * f, speed * RPM_TO_RAD_S, method)
         n = f.size
         buf = scratch("assembly-segment", (32 * n,))
-        C = two_end_chain(lambda i: self._family_rows(tool.segments[i], f, speed, method, buf),
+        C = two_end_chain(lambda i: self._family_rows(tool.segments[i], f, speed, method, buf, grid),
                           len(secs), 2 * n, np.empty((10, 2 * n), dtype=complex))
         self._remember(key, (C,))
         return C

@@ -83,8 +83,11 @@ class Shared:
 
 
 def shared(w) -> Shared:
-    """The thread's Shared for this very array w (the last two arrays passed are kept: a build
-    passes one frequency axis to every segment, the residual fit its own 3 samples)."""
+    """The thread's Shared for this very array w: the last 4 frequency axes of 64 or more points are
+    kept (an assembly passes one array per grid to every segment of every build on it), shorter
+    ones (the residual fit's 3 samples) are not."""
+    if w.size < 64:
+        return Shared(w)
     kept = getattr(_LOCAL, "shared", None)
     if kept is None:
         kept = _LOCAL.shared = []
@@ -93,7 +96,7 @@ def shared(w) -> Shared:
             return sh
     sh = Shared(w)
     kept.insert(0, sh)
-    del kept[2:]
+    del kept[4:]
     return sh
 
 
