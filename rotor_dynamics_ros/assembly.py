@@ -288,29 +288,38 @@ class Assembly:
         f = check_frequency_hz(frequency_hz)
         method = self._method(method)
         base = self._base(speed, f, method)
-        R = np.empty((4, 4, f.size), dtype=complex)  # family coordinates, kept for the lazy R
-        pos = f > 0
-        if np.all(pos):
-            R = self._couple_tool(base, tool, f, speed, method, out=R)
-        else:
-            if f.size > 1 and not pos[0] and np.all(pos[1:]):  # the usual grid from 0 Hz: views, no copies
-                self._couple_tool(base[:, :, 1:], tool, f[1:], speed, method, out=R[:, :, 1:])
-            elif np.any(pos):
-                R[:, :, pos] = self._couple_tool(base[:, :, pos], tool, f[pos], speed, method)
-            static_base = from_family_t(base[:, :, [np.argmin(f)]], np.sign(speed))[:, :, 0]
-            R[:, :, ~pos] = to_family_t(tool_static_compliance(static_base, tool, self._material)[:, :, None], np.sign(speed))
+        # H needs only the translational family entries; the whole 4×4 (for R) when first asked for
+        Rw = self._tip_family(base, tool, f, speed, method, u_only=True)
         self._stats["tool_couplings"] += 1
-        H = tip_frf_from_family(R, np.sign(speed))
+        H = tip_frf_from_family(Rw, np.sign(speed))
         H.setflags(write=False)
 
         def station():  # the station-order R, formed only if asked for
-            Rs = station_from_family(R, np.sign(speed))
+            full = self._tip_family(base, tool, f, speed, method, u_only=False)
+            Rs = station_from_family(full, np.sign(speed))
             Rs.setflags(write=False)
             return Rs
 
         return ToolTipFrf(frequency_hz=f, H=H, R=station, speed_rpm=speed, tool_id=str(tool.id), method=method)
 
-    def _couple_tool(self, base, tool, f, speed, method, out=None):
+    def _tip_family(self, base, tool, f, speed, method, u_only):
+        """(4, 4, n) tool-tip receptance in family coordinates on the whole grid f (f = 0 by the
+        static problem); u_only: only its translational entries are formed (see tip_symmetric)."""
+        R = np.empty((4, 4, f.size), dtype=complex)
+        pos = f > 0
+        if np.all(pos):
+            self._couple_tool(base, tool, f, speed, method, R, u_only)
+        else:
+            if f.size > 1 and not pos[0] and np.all(pos[1:]):  # the usual grid from 0 Hz: views, no copies
+                self._couple_tool(base[:, :, 1:], tool, f[1:], speed, method, R[:, :, 1:], u_only)
+            elif np.any(pos):
+                R[:, :, pos] = self._couple_tool(base[:, :, pos], tool, f[pos], speed, method, None, u_only)
+            static_base = from_family_t(base[:, :, [np.argmin(f)]], np.sign(speed))[:, :, 0]
+            R[:, :, ~pos] = to_family_t(tool_static_compliance(static_base, tool, self._material)[:, :, None],
+                                        np.sign(speed))
+        return R
+
+    def _couple_tool(self, base, tool, f, speed, method, out=None, u_only=False):
         """The tool's segments are first chained into one two-end receptance per whirl family
         (cached per tool geometry and speed), then coupled to the cached base once."""
         n = f.size
@@ -318,7 +327,7 @@ class Assembly:
         Cf, Cb = SymmetricRows(C[:, :n]), SymmetricRows(C[:, n:])
         Cj = None if tool.joint is None else joint_compliance_t(tool.joint, f)
         if self._symmetric(speed):
-            return tip_symmetric(base, Cf, Cb, Cj, out=out)
+            return tip_symmetric(base, Cf, Cb, Cj, out=out, u_only=u_only)
         return tip_whirl_t(base, Cf, Cb, Cj, out=out)
 
     def _tool_chain(self, tool, f, speed, method):

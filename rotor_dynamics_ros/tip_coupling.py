@@ -76,11 +76,14 @@ def _quad_sym(base, X, Y, o, t, entries):
         r -= t
 
 
-def tip_symmetric(R: np.ndarray, Cf, Cb, Cj: np.ndarray | None = None, out: np.ndarray | None = None) -> np.ndarray:
+def tip_symmetric(R: np.ndarray, Cf, Cb, Cj: np.ndarray | None = None, out: np.ndarray | None = None,
+                  u_only: bool = False) -> np.ndarray:
     """Tool-tip receptance (4, 4, n) in family coordinates for a complex-symmetric base R
     (4, 4, n) and the tool's family blocks Cf, Cb (anything whose [i, j] is entry (i, j)'s (n,)
     row of the 4×4 two-end block [U1, Ψ1, U2, Ψ2], e.g. chain_step.SymmetricRows, symmetric);
-    Cj (4, 4, n) diagonal isotropic joint compliance or None. out: optional result array."""
+    Cj (4, 4, n) diagonal isotropic joint compliance or None. out: optional result array.
+    u_only: only the translational entries (0, 0), (0, 2), (2, 0), (2, 2), all the tool-point FRF
+    H needs (``family_coupling.tip_frf_from_family``); the others are left as they are."""
     n = R.shape[-1]
     if out is None:
         out = np.empty((4, 4, n), dtype=complex)
@@ -90,7 +93,7 @@ def tip_symmetric(R: np.ndarray, Cf, Cb, Cj: np.ndarray | None = None, out: np.n
         for s0 in range(0, n, step):
             sl = slice(s0, min(n, s0 + step))
             tip_symmetric(R[:, :, sl], _Cols(Cf, sl), _Cols(Cb, sl), None if Cj is None else Cj[:, :, sl],
-                          out[:, :, sl])
+                          out[:, :, sl], u_only)
         return out
     w = scratch("tip-work", (36, n))
     it = iter(w)
@@ -128,6 +131,14 @@ def tip_symmetric(R: np.ndarray, Cf, Cb, Cj: np.ndarray | None = None, out: np.n
     Wi = _sym(Wi_r)
     F = [[Cf[0, 2], Cf[0, 3]], [Cf[1, 2], Cf[1, 3]]]
     Gb = [[Cb[0, 2], Cb[0, 3]], [Cb[1, 2], Cb[1, 3]]]
+    if u_only:
+        _u_entries(out, Cf, Cb, Ai, P1, Wi, F, Gb, rows(8), t)
+        ib = np.flatnonzero(bad)
+        if ib.size:
+            dense = _dense(R, Cf, Cb, Cj, ib)
+            for i, j in _U:
+                out[i, j, ib] = dense[i, j]
+        return out
     Q = _mm(P1, F, rows(4), t, transpose_x=True)
     G = _mm(Wi, Gb, rows(4), t)
     K1 = _mm(Ai, F, rows(4), t)
@@ -151,6 +162,38 @@ def tip_symmetric(R: np.ndarray, Cf, Cb, Cj: np.ndarray | None = None, out: np.n
     if ib.size:
         out[:, :, ib] = _dense(R, Cf, Cb, Cj, ib)
     return out
+
+
+_U = ((0, 0), (0, 2), (2, 0), (2, 2))  # family entries of the translations ux ± i uy
+
+
+def _u_entries(out, Cf, Cb, Ai, P1, Wi, F, Gb, w, t):
+    """The (0, 0) entries of tip_ff, tip_fb, tip_bf, tip_bb (see the module docstring) into out:
+    only column 0 of Q, G, A⁻¹ C_f12 and W⁻¹ Q is formed. w: 8 scratch rows."""
+    q, g, k1, k2 = w[0:2], w[2:4], w[4:6], w[6:8]
+    for o, X, Y, tx in ((q, P1, F, True), (g, Wi, Gb, False), (k1, Ai, F, False)):
+        for i in range(2):
+            x0, x1 = (X[0][i], X[1][i]) if tx else (X[i][0], X[i][1])
+            np.multiply(x0, Y[0][0], out=o[i])
+            np.multiply(x1, Y[1][0], out=t)
+            o[i] += t
+    for i in range(2):  # K2 = W⁻¹ Q, column 0
+        np.multiply(Wi[i][0], q[0], out=k2[i])
+        np.multiply(Wi[i][1], q[1], out=t)
+        k2[i] += t
+    ff, fb, bb = out[0, 0], out[0, 2], out[2, 2]
+    ff[:] = Cf[2, 2]
+    for x, y in ((F[0][0], k1[0]), (F[1][0], k1[1]), (q[0], k2[0]), (q[1], k2[1])):
+        np.multiply(x, y, out=t)
+        ff -= t
+    np.multiply(q[0], g[0], out=fb)
+    np.multiply(q[1], g[1], out=t)
+    fb += t
+    out[2, 0] = fb
+    bb[:] = Cb[2, 2]
+    for x, y in ((Gb[0][0], g[0]), (Gb[1][0], g[1])):
+        np.multiply(x, y, out=t)
+        bb -= t
 
 
 def _dense(R, Cf, Cb, Cj, ib):

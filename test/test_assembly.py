@@ -298,12 +298,13 @@ def test_chain_dense_fallbacks_agree_with_closed_forms(monkeypatch):
 
     model = load_model(DEFAULT_MODEL_PATH)
     f = GRID[1::5]
-    fast = Assembly(model).tool_tip_frf("T1", 31000.0, f).R
+    fast = Assembly(model).tool_tip_frf("T1", 31000.0, f)
     solve = sc._solve_in_place
     monkeypatch.setattr(cs, "_TOL", 10.0)
     monkeypatch.setattr(sc, "_solve_in_place", lambda *a: solve(*a, pivot_tol=10.0))
-    dense = Assembly(model).tool_tip_frf("T1", 31000.0, f).R
-    assert np.max(np.abs(dense - fast)) < 1e-8 * np.max(np.abs(fast))
+    dense = Assembly(model).tool_tip_frf("T1", 31000.0, f)
+    for a, b in ((dense.R, fast.R), (dense.H, fast.H)):  # H: the tip coupling's translational entries only
+        assert np.max(np.abs(a - b)) < 1e-8 * np.max(np.abs(b))
 
 
 def test_column_blocks_do_not_change_the_result(monkeypatch):
