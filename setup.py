@@ -23,7 +23,7 @@ setup(
         # ament index marker: `ros2 run` and get_package_prefix() find the package through it.
         ("share/ament_index/resource_index/packages", ["resource/" + PACKAGE]),
         ("share/" + PACKAGE, ["package.xml"]),
-        ("share/" + PACKAGE + "/config", sorted(glob.glob("config/*.yaml"))),
+        ("share/" + PACKAGE + "/config", sorted(glob.glob("config/*.yaml") + glob.glob("config/*.xml"))),
     ],
     install_requires=["setuptools"],
     zip_safe=True,

@@ -87,9 +87,12 @@ def run(out: Path, timeout_s: float = 30.0) -> int:
 
     from rotor_dynamics_ros.ros_node import RotorDynamicsNode
 
+    from rotor_dynamics_ros.node import use_shipped_dds_profile
+
     out.mkdir(parents=True, exist_ok=True)
     domain = claim_domain_id()
     ctx = Context()
+    use_shipped_dds_profile()  # as rotor_dynamics_node does (docs/node.md, "Latency budgets")
     rclpy.init(context=ctx, domain_id=domain)
     latched = QoSProfile(depth=20, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
     node = RotorDynamicsNode(context=ctx, parameter_overrides=[Parameter("record_directory", value=str(out))])

@@ -6,9 +6,12 @@ before anything is built or sourced. Topics, QoS, parameters and diagnostics: do
 """
 from __future__ import annotations
 
+import os
 import signal
 import sys
 import threading
+
+PROFILE_VARIABLES = ("FASTRTPS_DEFAULT_PROFILES_FILE", "FASTDDS_DEFAULT_PROFILES_FILE")
 
 USAGE = """\
 usage: ros2 run rotor_dynamics_ros rotor_dynamics_node [--ros-args -p NAME:=VALUE ... -r FROM:=TO ...]
@@ -32,6 +35,29 @@ options:
 """
 
 
+def dds_profile_file() -> str:
+    """The shipped Fast DDS participant profile (config/fastdds_profile.xml, next to the default model
+    in the source tree and in an install): the builtin transports with a larger shared-memory segment."""
+    from rotor_dynamics_ros.model_fields import DEFAULT_MODEL_PATH
+
+    return os.path.join(os.path.dirname(DEFAULT_MODEL_PATH), "fastdds_profile.xml")
+
+
+def use_shipped_dds_profile(environ=os.environ) -> str | None:
+    """Before rclpy.init: point Fast DDS at the shipped profile unless the user set a profile file or
+    chose another RMW. Returns the path set, or None (nothing changed). Why: docs/node.md, "Latency
+    budgets" (a 648 kB FRF message overflowed the default 512 kB shared-memory segment and cost a
+    just-published recommendation up to 3 s)."""
+    rmw = environ.get("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+    if not rmw.startswith("rmw_fastrtps") or any(environ.get(v) for v in PROFILE_VARIABLES):
+        return None
+    path = dds_profile_file()
+    if not os.path.isfile(path):
+        return None
+    environ[PROFILE_VARIABLES[0]] = path
+    return path
+
+
 def main(argv=None) -> int:
     """Console script `rotor_dynamics_node`. Exit status 0 after SIGINT/SIGTERM, 2 on bad start-up input."""
     argv = list(sys.argv if argv is None else argv)
@@ -50,6 +76,7 @@ def main(argv=None) -> int:
     from rotor_dynamics_ros.ros_node import RotorDynamicsNode
 
     stop = threading.Event()
+    profile = use_shipped_dds_profile()
     rclpy.init(args=argv, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())
@@ -58,6 +85,8 @@ def main(argv=None) -> int:
         node = RotorDynamicsNode()
         executor = rclpy.executors.SingleThreadedExecutor()
         executor.add_node(node)
+        if profile:
+            node.get_logger().info(f"Fast DDS profile {profile} (set {PROFILE_VARIABLES[0]} to use your own)")
         node.get_logger().info(f"ready: model {node.model_file}, tool {node.tool.id}")
         while not stop.is_set() and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)

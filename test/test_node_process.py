@@ -94,3 +94,43 @@ def test_executable_answers_and_exits_cleanly(ros_context, tmp_path, sig):
     assert {"/cnc/spindle_speed", "/stable_depth", "/tool_tip_frf", "/stability_lobes", "/diagnostics"} <= topics
     by_topic = {summary.channels[cid].topic: n for cid, n in summary.statistics.channel_message_counts.items()}
     assert by_topic.get("/cnc/spindle_speed", 0) >= 1 and by_topic.get("/stable_depth", 0) >= 1
+
+
+def test_shipped_dds_profile_holds_several_frf_messages_and_yields_to_the_user():
+    """The node's Fast DDS profile (config/fastdds_profile.xml, docs/node.md "Latency budgets"): a
+    shared-memory segment that holds several serialized ToolTipFrf messages of the default 9000-frequency
+    grid (a 512 kB segment smaller than one message lost queued recommendations for up to 3 s), the
+    builtin transports otherwise; set only when the user set no profile file and Fast DDS is the RMW."""
+    import xml.etree.ElementTree as ET
+
+    import numpy as np
+    from rclpy.serialization import serialize_message
+
+    from rotor_dynamics_ros.assembly import ToolTipFrf
+    from rotor_dynamics_ros.conversions import frf_to_message
+    from rotor_dynamics_ros.node import PROFILE_VARIABLES, dds_profile_file, use_shipped_dds_profile
+    from rotor_dynamics_ros.settings import Settings
+
+    f = Settings().frequency_hz
+    H = np.ones((f.size, 2, 2), dtype=complex)
+    frf = ToolTipFrf(frequency_hz=f, H=H, R=np.ones((f.size, 4, 4), dtype=complex), speed_rpm=1.0,
+                     tool_id="T1", method="analytical")
+    size = len(serialize_message(frf_to_message(frf)))
+    ns = {"p": "http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles"}
+    root = ET.parse(dds_profile_file()).getroot()
+    shm = [d for d in root.iterfind("p:transport_descriptors/p:transport_descriptor", ns)
+           if d.findtext("p:type", namespaces=ns) == "SHM"]
+    assert len(shm) == 1 and int(shm[0].findtext("p:segment_size", namespaces=ns)) >= 4 * size > 2 ** 19
+    participant = root.find("p:participant", ns)
+    assert participant.get("is_default_profile") == "true"
+    used = [t.text for t in participant.iterfind("p:rtps/p:userTransports/p:transport_id", ns)]
+    types = {d.findtext("p:transport_id", namespaces=ns): d.findtext("p:type", namespaces=ns)
+             for d in root.iterfind("p:transport_descriptors/p:transport_descriptor", ns)}
+    assert sorted(types[t] for t in used) == ["SHM", "UDPv4"]
+
+    env = {}
+    assert use_shipped_dds_profile(env) == dds_profile_file() and env[PROFILE_VARIABLES[0]] == dds_profile_file()
+    for mine in ({PROFILE_VARIABLES[0]: "/etc/my.xml"}, {PROFILE_VARIABLES[1]: "/etc/my.xml"},
+                 {"RMW_IMPLEMENTATION": "rmw_cyclonedds_cpp"}):
+        env = dict(mine)
+        assert use_shipped_dds_profile(env) is None and env == mine
