@@ -84,6 +84,14 @@ class ChainState:
     def E(self, i, j):
         return self.e[i + j]
 
+    def start(self, h):
+        """The state of one segment (rows h, 16 indexable as h[4i + j]): its end 2 as the free end,
+        its end 1's (U, Ψ) as the retained DOFs (0, 0) and (0, 1)."""
+        for r, src in zip(self.e, (h[10], h[11], h[15])):
+            r[:] = src
+        self.retain((0, 0), (h[2], h[3]), [], h[0])
+        self.retain((0, 1), (h[6], h[7]), [h[1]], h[5])
+
     def retain(self, key, col_e, col_c, pivot):
         """Add a retained DOF whose column is (col_e (2 rows) to the free end, col_c (rows) to the
         existing retained DOFs, pivot = its own direct receptance); copies the rows."""

@@ -44,11 +44,6 @@ class Station:
         return sorted({i for i, _, _ in self.off} | {j for _, j, _ in self.off})
 
 
-def _tile(row, n, N):
-    """An (n,) row that is the same in both families, as an (N,) row."""
-    return row if N == n else np.concatenate([row, row])
-
-
 def chain_free_end(piece_rows, stations, joints, n: int, out: np.ndarray | None = None) -> np.ndarray:
     """(4, 4, n) receptance at the free end of a chain of segments, in family coordinates.
 
@@ -66,11 +61,7 @@ def chain_free_end(piece_rows, stations, joints, n: int, out: np.ndarray | None 
     ws = scratch("chain-work", (11 + 2 * max(1, len(keep)), N))
     h = as16(piece_rows(0))
     st = ChainState(N, 2 + len(keep))
-    for r, src in zip(st.e, (h[10], h[11], h[15])):
-        r[:] = src
-    # the first piece's end 1 starts as two retained DOFs, modified there, kept if deferred
-    st.retain((0, 0), (h[2], h[3]), [], h[0])
-    st.retain((0, 1), (h[6], h[7]), [h[1]], h[5])
+    st.start(h)  # the first piece's end 1 starts as two retained DOFs, modified there, kept if deferred
     s0 = stations[0]
     for i, d in (s0.diag if s0 is not None else ()):
         modify_step(st, ("r", i % 2), d, _half(i, n))
@@ -78,8 +69,8 @@ def chain_free_end(piece_rows, stations, joints, n: int, out: np.ndarray | None 
     for s in range(1, n_pieces + 1):
         if s > 1:
             cj = joints.get(s - 1)
-            if cj is not None:
-                cj = (_tile(cj[0], n, N), _tile(cj[1], n, N))
+            if cj is not None:  # isotropic: the same in both families
+                cj = tuple(np.concatenate([c, c]) for c in cj)
             couple_step(st, piece_rows(s - 1), cj, ws)
         sta = stations[s]
         if sta is None:
@@ -105,10 +96,7 @@ def two_end_chain(piece_rows, n_pieces: int, N: int, out: np.ndarray) -> np.ndar
     # the state lives in out itself: e = T22, then end 1's (U, Ψ) as retained DOFs (T12 rows, T11)
     order = [(2, 2), (2, 3), (3, 3), (0, 2), (0, 3), (0, 0), (1, 2), (1, 3), (0, 1), (1, 1)]
     st = ChainState(N, 2, rows=[out[SYM_INDEX[i][j]] for i, j in order])
-    for r, src in zip(st.e, (h[10], h[11], h[15])):
-        r[:] = src
-    st.retain((0, 0), (h[2], h[3]), [], h[0])
-    st.retain((0, 1), (h[6], h[7]), [h[1]], h[5])
+    st.start(h)
     for i in range(1, n_pieces):
         couple_step(st, piece_rows(i), None, ws)
     return out
@@ -116,7 +104,12 @@ def two_end_chain(piece_rows, n_pieces: int, N: int, out: np.ndarray) -> np.ndar
 
 def _half(i: int, n: int) -> slice:
     """The rows' slice of family i // 2 (DOF index i in family coordinates)."""
-    return slice((i // 2) * n, (i // 2 + 1) * n)
+    return _family(i // 2, n)
+
+
+def _family(fam: int, n: int) -> slice:
+    """The rows' slice of family fam (0 or 1)."""
+    return slice(fam * n, (fam + 1) * n)
 
 
 def _final(st: ChainState, stations, n, R: np.ndarray) -> np.ndarray:
@@ -126,10 +119,9 @@ def _final(st: ChainState, stations, n, R: np.ndarray) -> np.ndarray:
     R[:2, 2:] = 0.0
     R[2:, :2] = 0.0
     for fam in (0, 1):
-        sl = slice(fam * n, (fam + 1) * n)
         for i in range(2):
             for j in range(2):
-                R[2 * fam + i, 2 * fam + j] = st.E(i, j)[sl]
+                R[2 * fam + i, 2 * fam + j] = st.E(i, j)[_family(fam, n)]
     # family 0's DOFs first: the coupling part only links the families, so I + D R_bb is
     # [[I, U], [V, I]] and the sparse LU below fills in only V U
     dofs = sorted({(s, i) for s, sta in enumerate(stations) if sta is not None for i in sta.deferred_dofs()},
@@ -138,16 +130,15 @@ def _final(st: ChainState, stations, n, R: np.ndarray) -> np.ndarray:
         return R
     K = len(dofs)
     pos = {key: k for k, key in enumerate(st.keys)}
-    half = [slice(0, n), slice(n, 2 * n)]
     Rbb = [[None] * K for _ in range(K)]
     Rbt = [[None] * 4 for _ in range(K)]
     for a, (sa, ia) in enumerate(dofs):
         fam, ka = ia // 2, pos[(sa, ia % 2)]
         for b, (sb, ib) in enumerate(dofs):
             if ib // 2 == fam:
-                Rbb[a][b] = st.p[ka][pos[(sb, ib % 2)]][half[fam]]
+                Rbb[a][b] = st.p[ka][pos[(sb, ib % 2)]][_family(fam, n)]
         for l in range(2):
-            Rbt[a][2 * fam + l] = st.c[ka][l][half[fam]]
+            Rbt[a][2 * fam + l] = st.c[ka][l][_family(fam, n)]
     D = [[None] * K for _ in range(K)]
     for s, sta in enumerate(stations):
         if sta is not None:
@@ -225,6 +216,15 @@ def _sparse_mm(A, B, out, t, accumulate=False):
     return nz
 
 
+def _subtract(M, nz, r, j, t):
+    """M[r, j] −= t, where a structural zero (nz[r][j] False) becomes −t (and nonzero)."""
+    if nz[r][j]:
+        M[r, j] -= t
+    else:
+        np.negative(t, out=M[r, j])
+        nz[r][j] = True
+
+
 def _solve_in_place(A, X, originals, t, nzA, nzX, pivot_tol=1e-10):
     """X <- A⁻¹ X per frequency (A (k, k, n) is overwritten), LU without row exchanges as
     batched.solve, skipping the structural zeros nzA, nzX (nested lists of bools, updated with the
@@ -245,33 +245,17 @@ def _solve_in_place(A, X, originals, t, nzA, nzX, pivot_tol=1e-10):
             f = np.multiply(A[r, c], A[c, c], out=A[r, c])
             for j in range(c + 1, k):
                 if nzA[c][j]:
-                    np.multiply(f, A[c, j], out=t)
-                    if nzA[r][j]:
-                        A[r, j] -= t
-                    else:
-                        np.negative(t, out=A[r, j])
-                        nzA[r][j] = True
+                    _subtract(A, nzA, r, j, np.multiply(f, A[c, j], out=t))
             for j in range(m):
                 if nzX[c][j]:
-                    np.multiply(f, X[c, j], out=t)
-                    if nzX[r][j]:
-                        X[r, j] -= t
-                    else:
-                        np.negative(t, out=X[r, j])
-                        nzX[r][j] = True
+                    _subtract(X, nzX, r, j, np.multiply(f, X[c, j], out=t))
     for c in range(k - 1, -1, -1):
         for j in range(m):
-            acc = X[c, j]
             for l in range(c + 1, k):
                 if nzA[c][l] and nzX[l][j]:
-                    np.multiply(A[c, l], X[l, j], out=t)
-                    if nzX[c][j]:
-                        acc -= t
-                    else:
-                        np.negative(t, out=acc)
-                        nzX[c][j] = True
+                    _subtract(X, nzX, c, j, np.multiply(A[c, l], X[l, j], out=t))
             if nzX[c][j]:
-                acc *= A[c, c]
+                X[c, j] *= A[c, c]
     ib = np.flatnonzero(bad)
     if ib.size:
         A0, X0 = originals(ib)

@@ -214,24 +214,9 @@ def _combine(terms, n, same, out=None, rows=None):
                 G[r:r + q] = gf
     else:
         _fill_families(G[:m].reshape(m, 2, n), terms, starts)
-    r_out = 16 if rows is None else len(rows)
-    o = None if out is None else out[:r_out * k].reshape(r_out, k)
-    if real:
-        # Σ Sᵀ g = [Re S | Im S_c]ᵀ [g ; i g_c] (S_c the complex shapes' rows, damped families):
-        # one real product on the interleaved (re, im) views, half the work of a complex one for
-        # the real rows (rigid body, tail, undamped modes)
-        A = np.empty((r_out, m + mc))
-        St = S.T if rows is None else S.T[list(rows)]
-        A[:, :m] = St.real
-        j = m
-        for r, q in cx:
-            np.multiply(G[r:r + q], 1j, out=G[j:j + q])
-            A[:, j:j + q] = St[:, r:r + q].imag
-            j += q
-        H = np.matmul(A, G.view(float), out=None if o is None else o.view(float)).view(complex)
-    else:
-        St = S.T if rows is None else S.T[list(rows)]
-        H = np.matmul(np.ascontiguousarray(St.astype(complex)), G, out=o)
+    St = S.T if rows is None else S.T[list(rows)]
+    o = None if out is None else out[:St.shape[0] * k].reshape(St.shape[0], k)
+    H = _product(St, G, cx, real, o)
     if rows is not None:
         return H
     if same:
@@ -273,19 +258,27 @@ def _combine_shared(terms, sh, rows, out=None):
     G = sh.rows_buffer(c_seen if c_seen is not None else 1.0, m + mc * real)
     _fill_families(G[6:6 + m].reshape(m, 2, n), own, starts)
     St = np.concatenate([coef, S_own]).T[list(rows)]  # (r_out, 6 + m)
-    r_out, k = St.shape[0], 2 * n
-    o = None if out is None else out[:r_out * k].reshape(r_out, k)
-    if real:  # as in _combine: one real product on the interleaved views
-        A = np.empty((r_out, 6 + m + mc))
-        A[:, :6 + m] = St.real
-        j = 6 + m
-        for r, q in cx:
-            np.multiply(G[r:r + q], 1j, out=G[j:j + q])
-            A[:, j:j + q] = St[:, r:r + q].imag
-            j += q
-        Gv = G[:6 + m + mc]
-        return np.matmul(A, Gv.view(float), out=None if o is None else o.view(float)).view(complex)
-    return np.matmul(np.ascontiguousarray(St.astype(complex)), G[:6 + m], out=o)
+    o = None if out is None else out[:St.shape[0] * 2 * n].reshape(St.shape[0], 2 * n)
+    return _product(St, G[:6 + m + mc * real], cx, real, o)
+
+
+def _product(St, G, cx, real, out):
+    """Σ Sᵀ g = St @ G[:M] (St (r, M) the shapes' coefficients, G the frequency functions' rows).
+    real: [Re St | Im St_c] @ [G ; i G_c] as one real product on the interleaved (re, im) views,
+    half the work of a complex one for the real rows (rigid body, tail, undamped modes); G must then
+    have room after row M for the i × copies of the complex-shape rows cx [(row, count)]."""
+    M = St.shape[1]
+    if not real:
+        return np.matmul(np.ascontiguousarray(St.astype(complex)), G[:M], out=out)
+    mc = sum(q for _, q in cx)
+    A = np.empty((St.shape[0], M + mc))
+    A[:, :M] = St.real
+    j = M
+    for r, q in cx:
+        np.multiply(G[r:r + q], 1j, out=G[j:j + q])
+        A[:, j:j + q] = St[:, r:r + q].imag
+        j += q
+    return np.matmul(A, G[:M + mc].view(float), out=None if out is None else out.view(float)).view(complex)
 
 
 def modal_whirl(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi: float, residual: bool,
