@@ -1,5 +1,5 @@
 """Which stability solution answers: the zero-order (ZOA) boundary, the discretized delay equation on a
-fitted modal model (SD, modal_discretization.py), or `auto`.
+fitted modal model (SD, semidiscretization.py), or `auto`.
 
 The ZOA replaces the time-varying cutting force by its average over a tooth period. That is exact when
 the directional matrix does not vary (N = 4 full slotting) and good while some tooth is always in the
@@ -51,6 +51,7 @@ class ChosenBoundary:
     kind: np.ndarray
     fragile: np.ndarray
     zoa: Boundary | None = None
+    sd: object = None  # the SdBoundary it was chosen from (None: the ZOA answers)
 
     def at(self, speed_rpm: float) -> tuple[str, bool]:
         """(kind, fragile) at the grid speed nearest speed_rpm."""
@@ -106,4 +107,4 @@ def choose(zoa: Boundary, sd=None) -> ChosenBoundary:
     freq = np.where(depth < sd.depth_limit_m, zoa.chatter_frequency_hz, sd.chatter_frequency_hz)
     b = Boundary(zoa.speed_rpm, depth, freq, np.full(depth.shape, -1), zoa.cutting, "sd")
     kinds = np.where(np.asarray(sd.kind) == "none", "", np.asarray(sd.kind))
-    return ChosenBoundary(b, "sd", kinds, np.asarray(sd.fragile), zoa)
+    return ChosenBoundary(b, "sd", kinds, np.asarray(sd.fragile), zoa, sd)

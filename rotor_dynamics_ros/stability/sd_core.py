@@ -288,6 +288,88 @@ def multipliers(prep: Prepared, depth) -> np.ndarray:
     return np.take_along_axis(mu, np.argsort(-np.abs(mu), axis=1), axis=1)
 
 
+# ---------------- the affine form of the period map ----------------
+@dataclass(frozen=True)
+class AffineForm:
+    """The period map of Prepared as a matrix affine in the depth, for S speeds.
+
+    The monodromy (monodromy()) is Φ(a) = (I − a M1)⁻¹ (M0 − I) + I with depth-free M0 = [[W0, 0],
+    [Q, 0]] (the free response over the window and flight) and M1 = [[0, F], [0, C̃]] (what u = q' − q
+    does; C̃ block lower triangular: the Markov blocks Cm and the implicit S1). Its inverse shifted,
+        T(a) = (Φ(a) − I)⁻¹ = T0 − a T1,   T0 = (M0 − I)⁻¹,   T1 = (M0 − I)⁻¹ M1,
+    is affine in a, and μ = 1 + 1/t maps its eigenvalues t onto the Floquet multipliers: |μ| < 1 ⇔
+    Re t < −1/2. So a depth is one matrix T0 − a T1 (no step loop), a crossing of the unit circle is
+    Re t = −1/2 (Newton on one eigenvalue costs two linear solves), and a flip (μ = −1, t = −1/2)
+    solves det(T0 + I/2 − a T1) = 0, whose roots are the real eigenvalues ν = 1/a of the q×q matrix
+        G = 2 [C̃ − Q diag(1/(1 + e^{λτ})) F]          (flip; q = 2(m + 1)),
+    from eliminating the modal states, which are diagonal (e^{λτ}) over one period.
+    T0, T1 (S, D, D) real, D = n_x + q; flip (S, q, q) real; prep the data they came from."""
+
+    T0: np.ndarray
+    T1: np.ndarray
+    flip: np.ndarray
+    prep: Prepared
+
+    def at(self, depth) -> np.ndarray:
+        """T(a) = T0 − a T1 (S, D, D) for depths (S,) m."""
+        return self.T0 - np.asarray(depth, dtype=float)[:, None, None] * self.T1
+
+    def at_rows(self, rows, depth) -> np.ndarray:
+        """T(a) of the speeds rows (n,) at depths (n,) m."""
+        return self.T0[rows] - np.asarray(depth, dtype=float)[:, None, None] * self.T1[rows]
+
+    def take(self, sel) -> "AffineForm":
+        return AffineForm(self.T0[sel], self.T1[sel], self.flip[sel], self.prep.take(sel))
+
+
+def affine_form(prep: Prepared) -> AffineForm:
+    """T0, T1 and the flip matrix of AffineForm from the per-speed step data."""
+    st, m = prep.st, prep.m
+    n_s, _, nx = prep.W0.shape
+    q = 2 * (m + 1)
+    pair = np.flatnonzero(st.is_pair)
+    w0 = _w0(st)
+    e = np.exp(prep.lam_tau)  # (S, K): e^{λτ}, the free decay over one period
+
+    def real_rows(z):  # rows of complex modal states → the real state [Re w, Im w (pairs)]
+        return np.concatenate([z.real, z.imag[:, pair]], axis=1)
+
+    a_inv = real_rows((1.0 / (e - 1.0))[:, :, None] * w0[None])  # (W0 − I)⁻¹, (S, nx, nx)
+    qr = prep.Q.reshape(n_s, q, nx)
+    fr = real_rows(prep.F)  # (S, nx, q)
+    ct = np.zeros((n_s, q, q))
+    for j in range(m):  # q'_{j+1} = Q w + a (Σ_{l≤j} Cm_{j,l} u_l + S1_j u_{j+1}); q'_0 = Q_0 w
+        ct[:, 2 * j + 2:2 * j + 4, :2 * j + 2] = prep.Cm[:, j, :, :2 * j + 2]
+        ct[:, 2 * j + 2:2 * j + 4, 2 * j + 2:2 * j + 4] = prep.S1[:, j]
+    dim = nx + q
+    t0 = np.zeros((n_s, dim, dim))
+    t1 = np.zeros((n_s, dim, dim))
+    t0[:, :nx, :nx] = a_inv
+    t0[:, nx:, :nx] = qr @ a_inv
+    t0[:, nx:, nx:] = -np.eye(q)
+    af = a_inv @ fr
+    t1[:, :nx, nx:] = af
+    t1[:, nx:, nx:] = qr @ af - ct
+    flip = 2.0 * (ct - qr @ real_rows((1.0 / (1.0 + e))[:, :, None] * w0[None]) @ fr)
+    return AffineForm(t0, t1, flip, prep)
+
+
+def flip_depths(form: AffineForm, depth_max: float) -> np.ndarray:
+    """The smallest depth (S,) m in (0, depth_max] at which a multiplier is −1 (inf if none): the
+    first flip crossing, exact for the discretization (AffineForm)."""
+    nu = np.linalg.eigvals(form.flip)
+    # LAPACK returns the real eigenvalues of a real matrix with an imaginary part of exactly 0
+    real = (nu.imag == 0) & (nu.real >= 1.0 / depth_max)
+    top = np.where(real, nu.real, 0.0).max(axis=1)
+    return np.where(top > 0, 1.0 / np.where(top > 0, top, 1.0), np.inf)
+
+
+def affine_multipliers(form: AffineForm, depth) -> np.ndarray:
+    """Floquet multipliers (S, D) at depths (S,) from T(a) (equal to multipliers(), without the
+    step loop), unsorted."""
+    return 1.0 + 1.0 / np.linalg.eigvals(form.at(depth))
+
+
 def free_radius(prep: Prepared) -> np.ndarray:
     """Spectral radius at zero depth (S,): free decay over one period, max |e^{λτ}|."""
     return np.exp(prep.lam_tau.real).max(axis=1)

@@ -31,10 +31,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import sd_continuation as _search
 from . import sd_core as _core
 from .sd_core import Structure, combine, engagement, force_matrix, structure  # noqa: F401  (re-exported)
 
 KINDS = ("hopf", "flip", "fold", "none")
+SEARCHES = ("track", "scan")
 
 
 # ---------------- public API ----------------
@@ -48,7 +50,7 @@ class SdBoundary:
     complex, 'flip': real < 0, 'fold': real > 0, 'none'), fragile (the spectral radius is already
     ≥ 1 − FRAGILE_TOL at a scanned depth of half the limit or below: at high speed the free decay of
     a lightly damped mode over one tooth period is itself 0.99-0.995, ρ creeps along just under 1, and
-    a small change in damping moves the limit a lot), steps: m, the steps over the cut window."""
+    a small change in damping moves the limit a lot), steps: the largest m (steps over the cut window), step_counts (k,) m at each speed."""
 
     speed_rpm: np.ndarray
     depth_limit_m: np.ndarray
@@ -57,6 +59,7 @@ class SdBoundary:
     kind: np.ndarray
     fragile: np.ndarray
     steps: int
+    step_counts: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -73,31 +76,34 @@ class SdLimit:
 
 def sd_boundary(modal_or_system, cutting, speed_rpm, *, steps: int | None = None, depth_max: float = 0.05,
                 depth_min: float | None = None, n_scan: int = 16, workpiece=None, rtol: float = 1e-3,
-                extrapolate: bool = True, rank_tol: float = 5e-3) -> SdBoundary:
+                extrapolate: bool = True, rank_tol: float = 5e-3, search: str = "track", poll=None) -> SdBoundary:
     """Critical depth (m) at each speed: the smallest depth where the largest Floquet multiplier
     reaches modulus 1.
 
     modal_or_system, workpiece: ModalModel, an object with M, C, K (1-2 DOF), or (A, B, C), in the FRF
     frame (workpiece: its own displacement per its own force, or None); cutting: CuttingConditions
     (its feed angle rotates both into the feed frame); speed_rpm (k,).
-    steps: m steps over the cut window (default 40 × the window's share of the tooth period, at least
-    12: 12 at ae/D = 1/6 with 2 teeth, 40 in slotting; bench_sd.py has the convergence). The error is
-    O(m⁻²); with extrapolate, the limits at m and m/2 are combined (Richardson, (4 a_m − a_{m/2})/3)
-    where they agree within 30 % and are of the same kind (beyond that m/2 is not yet asymptotic).
-    Search: ρ on a geometric grid of n_scan depths from depth_min (default depth_max/1000) to
-    depth_max, on m/2 steps; the first stable → unstable bracket is solved by regula falsi (Illinois)
-    on m/2 steps, then confirmed in a ±3 % bracket and solved again on m steps, to rtol. Scanning first
-    finds a low instability island (a flip lens) that a root finder started on (0, depth_max] can
-    step over. rank_tol: residues are factored with singular values below rank_tol × the largest
-    dropped (fewer states).
+    steps: m steps over the cut window, the same at every speed; default per speed
+    (sd_continuation.steps_for): 40 × the window's share of the tooth period, at least 12 (12 at
+    ae/D = 1/6 with 2 teeth, 40 in slotting), and more where the window spans many periods of a mode
+    that matters (low speed), so that every speed is converged (bench_sd.py has the convergence). The
+    error is O(m⁻²); with extrapolate, the limits at m and m/2 are combined (Richardson,
+    (4 a_m − a_{m/2})/3) where they agree within 30 % and are of the same kind (beyond that m/2 is not
+    yet asymptotic).
+    search: "track" (default), continuation along speed on m/2 steps, then Newton on m steps from it
+    (sd_continuation.py; about 10× faster), or "scan", the readable reference search (reference_search):
+    ρ on a geometric grid of n_scan depths from depth_min (default depth_max/1000) to depth_max on m/2
+    steps, the first stable → unstable bracket solved by regula falsi (Illinois) on m/2 steps, then
+    confirmed in a ±3 % bracket and solved again on m steps, to rtol. Both look below a candidate
+    before they take it, so a low instability island (a lens) is not stepped over. A speed where the
+    continuation does not converge is answered by the reference search. rank_tol: residues are
+    factored with singular values below rank_tol × the largest dropped (fewer states). poll: a callable
+    polled between steps of the search; it may raise to stop the computation (the node's new input).
     """
     s = np.atleast_1d(np.asarray(speed_rpm, dtype=float))
     if s.ndim != 1 or s.size == 0 or not np.all(np.isfinite(s)) or np.any(s <= 0):
         raise ValueError("speed_rpm: must be a non-empty 1-D array of finite speeds > 0")
-    if steps is None:  # ~ the same angle per step: 40 over a whole tooth period, at least 12
-        _, window, free = _core.cut_window(cutting)
-        steps = int(np.clip(math.ceil(40 * window / (window + free)), 12, 40))
-    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 4:
+    if steps is not None and (isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 4):
         raise ValueError(f"steps: must be an integer ≥ 4, got {steps!r}")
     if not (isinstance(depth_max, (int, float)) and 0 < depth_max < math.inf):
         raise ValueError(f"depth_max: must be > 0 m, got {depth_max!r}")
@@ -106,32 +112,96 @@ def sd_boundary(modal_or_system, cutting, speed_rpm, *, steps: int | None = None
         raise ValueError(f"depth_min: must be in (0, depth_max), got {depth_min!r}")
     if n_scan < 2:
         raise ValueError(f"n_scan: must be ≥ 2, got {n_scan!r}")
+    if search not in SEARCHES:
+        raise ValueError(f"search: must be one of {', '.join(SEARCHES)}, got {search!r}")
     st = structure(modal_or_system, cutting.feed_angle_deg, rank_tol)
     if workpiece is not None:
         st = combine(st, structure(workpiece, cutting.feed_angle_deg, rank_tol))
-    steps = int(steps)
-    fine = _core.prepare(st, cutting, s, steps)
-    coarse = _core.prepare(st, cutting, s, steps // 2)
-    if np.any(_core.free_radius(fine) >= 1):
-        raise ValueError("modal_or_system: the uncut structure is not stable")
+    m_at = (_search.steps_for(st, cutting, s) if steps is None else np.full(s.size, int(steps))).astype(int)
+    crit, mu, freq = np.full(s.size, np.inf), np.full(s.size, np.nan + 0j), np.full(s.size, np.nan)
+    kind, fragile = np.full(s.size, "none", dtype="<U4"), np.zeros(s.size, dtype=bool)
     grid = np.geomspace(lo_d, depth_max, int(n_scan))
-    lo, hi, g_lo, g_hi, rho = _scan(coarse, grid)
-    a_half, mu_half = _illinois(coarse, lo, hi, g_lo, g_hi, rtol)
-    crit, mu = _refine(fine, a_half, rtol)
-    lost = ~np.isfinite(crit) & np.isfinite(a_half)  # the fine steps did not confirm: keep m/2's
-    crit[lost], mu[lost] = a_half[lost], mu_half[lost]
+    for m in np.unique(m_at):
+        rows = np.flatnonzero(m_at == m)
+        fine = _core.prepare(st, cutting, s[rows], int(m))
+        coarse = _core.prepare(st, cutting, s[rows], int(m) // 2)
+        if np.any(_core.free_radius(fine) >= 1):
+            raise ValueError("modal_or_system: the uncut structure is not stable")
+        if poll is not None:
+            poll()
+        out = (_tracked(fine, coarse, depth_max, grid, rtol, extrapolate, poll) if search == "track"
+               else reference_search(fine, coarse, grid, rtol, extrapolate))
+        crit[rows], mu[rows], kind[rows], fragile[rows], freq[rows] = out
+    return SdBoundary(s, crit, freq, mu, kind, fragile, int(m_at.max()), m_at)
+
+
+def _combine(crit, mu, a_half, mu_half, extrapolate):
+    """kind, and Richardson's (4 a_m − a_{m/2})/3 where m and m/2 agree within 30 % and in kind."""
     found = np.isfinite(crit)
     kind = _kind(mu, found)
     if extrapolate:
         same = found & np.isfinite(a_half) & (kind == _kind(mu_half, np.isfinite(a_half)))
         same[same] &= np.abs(crit[same] - a_half[same]) <= 0.3 * crit[same]
         crit[same] = (4 * crit[same] - a_half[same]) / 3
+    return crit, kind
+
+
+def _tracked(fine, coarse, depth_max, grid, rtol, extrapolate, poll=None):
+    """(crit, μ, kind, fragile, chatter frequency) by continuation (sd_continuation.py) on the m/2
+    steps, Newton on the m steps; the speeds it does not settle go to the reference search."""
+    c_form, f_form = _core.affine_form(coarse), _core.affine_form(fine)
+    coarse_found = _search.track(c_form, depth_max, poll=poll)
+    a_half, t_half, fallback = coarse_found.depth, coarse_found.t, coarse_found.fallback
+    crit, t, x, ok = _search.refine_on(f_form, coarse_found, depth_max)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        mu, mu_half = 1.0 + 1.0 / t, 1.0 + 1.0 / t_half
+    mu = np.where(np.isfinite(crit), mu, np.nan + 0j)
+    mu_half = np.where(np.isfinite(a_half), mu_half, np.nan + 0j)
+    lost = np.flatnonzero(~ok & np.isfinite(a_half) & ~fallback)
+    if lost.size:  # Newton on m steps did not confirm m/2's crossing: the reference's own fine step
+        crit[lost], mu[lost] = _refine(fine.take(lost), a_half[lost], rtol)
+        x[lost] = np.nan
+        keep = lost[~np.isfinite(crit[lost])]  # not even that: keep m/2's
+        crit[keep], mu[keep] = a_half[keep], mu_half[keep]
+    crit, kind = _combine(crit, mu, a_half, mu_half, extrapolate)
+    found = np.isfinite(crit)
+    # fragile: as the reference's scan (from depth_max/1000) sees it, the free decay counts too
+    rho0 = _core.free_radius(coarse)
+    fragile = np.array([f and (r0 >= 1 - FRAGILE_TOL or bool(np.any((d <= c / 2) & (r >= 1 - FRAGILE_TOL))))
+                        for f, c, d, r, r0 in zip(found, crit, coarse_found.scanned_depth,
+                                                  coarse_found.scanned_rho, rho0)], dtype=bool)
+    freq = np.full(crit.size, np.nan)
+    vec = found & np.all(np.isfinite(x), axis=1)
+    if vec.any():
+        freq[vec] = _chatter_frequency_from_modes(fine.st, x[vec], mu[vec], fine.tau[vec])
+    late = found & ~vec
+    if late.any():
+        freq[late] = _chatter_frequency(fine.take(late), crit[late], mu[late])
+    if fallback.any():  # the reference search answers where the continuation did not settle
+        sel = np.flatnonzero(fallback)
+        ref = reference_search(fine.take(sel), coarse.take(sel), grid, rtol, extrapolate)
+        for arr, val in zip((crit, mu, kind, fragile, freq), ref):
+            arr[sel] = val
+    return crit, mu, kind, fragile, freq
+
+
+def reference_search(fine, coarse, grid, rtol, extrapolate):
+    """The readable reference search (the fast one, sd_continuation.py, is tested against it):
+    (crit, μ, kind, fragile, chatter frequency) of the prepared speeds, by ρ on the depth grid (m/2
+    steps), regula falsi (Illinois) on the first bracket, and a confirmed bracket solved on m steps."""
+    lo, hi, g_lo, g_hi, rho = _scan(coarse, grid)
+    a_half, mu_half = _illinois(coarse, lo, hi, g_lo, g_hi, rtol)
+    crit, mu = _refine(fine, a_half, rtol)
+    lost = ~np.isfinite(crit) & np.isfinite(a_half)  # the fine steps did not confirm: keep m/2's
+    crit[lost], mu[lost] = a_half[lost], mu_half[lost]
+    crit, kind = _combine(crit, mu, a_half, mu_half, extrapolate)
+    found = np.isfinite(crit)
     # fragile: the multiplier already within FRAGILE_TOL of 1 at half the limit or below
     fragile = found & np.any((grid[None, :] <= crit[:, None] / 2) & (rho >= 1 - FRAGILE_TOL), axis=1)
-    freq = np.full(s.size, np.nan)
+    freq = np.full(crit.size, np.nan)
     if found.any():
         freq[found] = _chatter_frequency(fine.take(found), crit[found], mu[found])
-    return SdBoundary(s, crit, freq, mu, kind, fragile, steps)
+    return crit, mu, kind, fragile, freq
 
 
 def _kind(mu, found) -> np.ndarray:
@@ -282,22 +352,35 @@ def _refine(fine, a0, rtol, delta=0.03):
     return _illinois(fine, lo_f, hi_f, g_lo_f, g_hi_f, rtol, mu_f)
 
 
-def _chatter_frequency(prep, depth, mu) -> np.ndarray:
+def _chatter_frequency_from_modes(st, v, mu, tau) -> np.ndarray:
     """f = (±arg μ/2π + k)/τ with the sign and k that put it nearest the damped natural frequency of
-    the mode dominating the critical Floquet eigenvector (one inverse-iteration solve)."""
+    the mode that dominates the critical Floquet eigenvector v (S, ≥ n_x), real-state coordinates
+    X = [Re w, Im w (pairs)]. The real solution Re(v μⁿ) holds both μⁿ and μ̄ⁿ: mode k's complex
+    state is ((v_r + i v_i) μⁿ + (v̄_r + i v̄_i) μ̄ⁿ)/2, so its size counts both (the same for v and v̄,
+    whichever of the conjugate pair a search returns)."""
+    k = st.lam.size
+    pair = np.flatnonzero(st.is_pair)
+
+    def states(u):
+        w = u[:, :k].astype(complex)
+        w[:, pair] += 1j * u[:, k:k + pair.size]
+        return w
+
+    amp = np.abs(states(v)) + np.abs(states(np.conj(v)))
+    size = np.abs(st.c * st.kappa).sum(axis=0)[None, :] * amp
+    f_mode = np.abs(st.lam[np.argmax(size, axis=1)].imag) / (2 * np.pi)
+    base = np.abs(np.angle(mu))[:, None] / (2 * np.pi)
+    n = np.arange(0, 1000)[None, :]
+    cand = np.concatenate([base + n, n + 1 - base], axis=1) / tau[:, None]
+    return cand[np.arange(mu.size), np.argmin(np.abs(cand - f_mode[:, None]), axis=1)]
+
+
+def _chatter_frequency(prep, depth, mu) -> np.ndarray:
+    """Chatter frequency (S,) Hz at the critical depth (S,) and multiplier μ (S,): the critical Floquet
+    eigenvector by one inverse-iteration solve on the monodromy (the reference search's way)."""
     phi = _core.monodromy(prep, depth)
     dim = phi.shape[1]
     rhs = np.ones((depth.size, dim, 1), dtype=complex)
     v = np.linalg.solve(phi - (mu * (1 + 1e-9))[:, None, None] * np.eye(dim), rhs)[..., 0]
     v = np.linalg.solve(phi - (mu * (1 + 1e-9))[:, None, None] * np.eye(dim), v[..., None])[..., 0]
-    st = prep.st
-    k = st.lam.size
-    pair = np.flatnonzero(st.is_pair)
-    w = v[:, :k].astype(complex)
-    w[:, pair] += 1j * v[:, k:k + pair.size]
-    size = np.abs(st.c * st.kappa).sum(axis=0)[None, :] * np.abs(w)
-    f_mode = np.abs(st.lam[np.argmax(size, axis=1)].imag) / (2 * np.pi)
-    base = np.abs(np.angle(mu))[:, None] / (2 * np.pi)
-    n = np.arange(0, 1000)[None, :]
-    cand = np.concatenate([base + n, n + 1 - base], axis=1) / prep.tau[:, None]
-    return cand[np.arange(depth.size), np.argmin(np.abs(cand - f_mode[:, None]), axis=1)]
+    return _chatter_frequency_from_modes(prep.st, v, mu, prep.tau)
