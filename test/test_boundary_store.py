@@ -11,7 +11,9 @@ import rotor_dynamics_ros as rd
 from rotor_dynamics_ros.model import Holder, Segment, load_model
 from rotor_dynamics_ros.pipeline import BoundaryInterrupted, BoundaryStore, Pipeline, Settings
 
-FAST = {"speed_min_rpm": 10000.0, "speed_max_rpm": 30000.0, "frf_speed_step_rpm": 5000.0, "frequency_step_hz": 2.0}
+# the zero-order boundary's store; the delay equation's (which auto adds on these cuts) has its own test
+FAST = {"speed_min_rpm": 10000.0, "speed_max_rpm": 30000.0, "frf_speed_step_rpm": 5000.0, "frequency_step_hz": 2.0,
+        "stability_method": "zoa"}
 MODEL = load_model()
 
 
@@ -67,6 +69,23 @@ def test_a_restart_reads_the_boundary_instead_of_computing_it(tmp_path):
     c = third.compute(21000.0, "T2")
     assert third.boundary_computations == 1 and c.recommendation == a.recommendation
     assert BoundaryStore(tmp_path).load(path.stem) is not None
+
+
+def test_a_restart_reads_the_sd_boundary_too(tmp_path):
+    """Where the delay equation answers (auto, the default interrupted cut) its boundary is stored beside
+    the zero-order one, and a restart reads both: the same answer, nothing computed."""
+    settings = Settings(**{**FAST, "stability_method": "auto", "speed_min_rpm": 15000.0, "speed_max_rpm": 20000.0})
+    first = Pipeline(MODEL, settings, store=BoundaryStore(tmp_path))
+    a = first.compute(18050.0, "T1")
+    assert a.recommendation.method == "sd" and first.sd.computations == 1 and first.store.saves == 2
+    again = Pipeline(MODEL, settings, store=BoundaryStore(tmp_path))
+    b = again.compute(18050.0, "T1")
+    assert again.boundary_computations == 0 and again.sd.computations == 0 and again.boundaries_loaded == 2
+    assert b.recommendation == a.recommendation
+    for name in ("depth_limit_m", "chatter_frequency_hz"):
+        np.testing.assert_array_equal(getattr(a.lobes.boundary, name), getattr(b.lobes.boundary, name))
+    np.testing.assert_array_equal(a.lobes.kind, b.lobes.kind)
+    np.testing.assert_array_equal(a.lobes.fragile, b.lobes.fragile)
 
 
 def test_a_boundary_that_yields_caches_nothing_and_then_completes(tmp_path):

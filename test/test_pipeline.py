@@ -76,7 +76,8 @@ from rotor_dynamics_ros.pipeline.pipeline import Pipeline  # noqa: E402
 from rotor_dynamics_ros.stability.zoa import boundary_from_frf  # noqa: E402
 from rotor_dynamics_ros.stability.frequency_grid import refine_for_lobes  # noqa: E402
 
-QUICK = Settings(speed_min_rpm=10000.0, speed_max_rpm=30000.0, frequency_step_hz=2.0)
+# the zero-order answers (stability_method zoa); the delay equation's have their own tests below
+QUICK = Settings(speed_min_rpm=10000.0, speed_max_rpm=30000.0, frequency_step_hz=2.0, stability_method="zoa")
 
 
 @pytest.fixture(scope="module")
@@ -309,7 +310,8 @@ def test_an_sd_answer_takes_the_speed_band_as_a_zoa_one_does():
     settings = Settings(stability_method="sd", speed_min_rpm=17050.0, speed_max_rpm=19050.0, boundary_points=21,
                         sd_frf_speed_step_rpm=5000.0, speed_band=0.02)
     pipeline = Pipeline(load_model(DEFAULT_MODEL_PATH), settings)
-    chosen = pipeline.sd_boundary("T1")
+    _, chosen, problem = pipeline.answering("T1")
+    assert problem == ""
     b = chosen.boundary
     speed = 18400.0  # its ± 2 % band reaches the flip minimum at 18 050 rpm
     rec = pipeline.compute(speed, "T1").recommendation

@@ -1,130 +1,126 @@
-"""The node's SD follow-up (ros/sd_follow_up.py): the semi-discretization boundary computed in a child
-process reaches the node's answer, and a child outlives neither a clean close nor a node killed with -9.
+"""On an interrupted cut the node's answers are the delay equation's (SD) from the first one on: the first
+answer after an input comes from the modal fit of the FRF at that speed, the SD over the speed window;
+the full one from the tool's SD boundary; where no SD depth can be had the node publishes NaN and says
+why on /diagnostics; a recorded session holds no zero-order (ZOA) recommendation. The reference depth is
+an independent SD's (on a 12-mode fit of the default model's idle FRF, issue 15 of the project's
+history): 0.69 mm at 18 050 rpm, a flip limit where the ZOA allows 3.6 mm.
 
 DDS tests use this process's own domain id (conftest).
 """
 from __future__ import annotations
 
-import os
-import signal
-import subprocess
-import sys
-import time
+import math
 
+import numpy as np
 import pytest
 from std_msgs.msg import Float64
 
-from node_rig import NodeRig
-from waiting import wait_until
+import rotor_dynamics_msgs.msg as msgs
+from node_rig import NodeRig, pipeline_status
 
-msgs = pytest.importorskip("rotor_dynamics_msgs.msg", reason="rotor_dynamics_msgs is not built")
-
-# The default case at 18 050 rpm, where issue 15's independent SD (on a 12-mode fit of the idle FRF)
-# found a 0.69 mm flip limit and the ZOA 3.58 mm. The node fits the FRF at its nearest node speed
-# instead (17 050 rpm here; 0.67 mm on a uniform 0.5 Hz grid).
-ISSUE_SD_18050_MM = 0.69
-
-
-def _gone(pid: int) -> bool:
-    """The process has ended (a zombie counts: an orphan's reaper may be slow, or absent in a container)."""
-    try:
-        with open(f"/proc/{pid}/stat", encoding="ascii") as f:
-            return f.read().rsplit(")", 1)[1].split()[0] in ("Z", "X")
-    except FileNotFoundError:
-        return True
+INDEPENDENT_SD_18050_MM = 0.69
+ZOA_18050_MM = 3.58  # the zero-order limit there (docs/stability.md's table), 5x too deep
+# 100 rpm boundary points from 17 050 to 19 050 (18 050 is one), SD fits at both ends
+NARROW = dict(stability_method="auto", speed_min_rpm=17050.0, speed_max_rpm=19050.0, boundary_points=21,
+              sd_frf_speed_step_rpm=5000.0, frf_speed_step_rpm=1000.0, frequency_step_hz=0.5)
 
 
-def test_the_node_answers_with_the_sd_boundary_once_the_follow_up_delivers_it(ros_context, tmp_path):
-    """stability_method auto on the default low-immersion cut: the ZOA answers first, then the child's SD
-    boundary replaces it, and the depth at 18 050 rpm is the issue's SD limit, not the ZOA's. (It was
-    0.1 mm, from lightly damped artefact poles of the fit on the node's refined grid: test_modal_fit.)"""
+def _probe(ros_context):
     import rclpy
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+    from diagnostic_msgs.msg import DiagnosticArray
 
-    probe = rclpy.create_node("sd_probe", context=ros_context)
-    recs = []
-    latched = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    probe = rclpy.create_node("safe_probe", context=ros_context)
+    recs, diag = [], []
+    latched = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
     probe.create_subscription(msgs.CuttingRecommendation, "stable_depth", recs.append, latched)
-    speed = probe.create_publisher(Float64, "spindle_speed", QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
-    # 100 rpm boundary points from 17 050 to 19 050 (18 050 is one), one SD modal fit in the middle
-    rig = NodeRig(ros_context, probe, stability_method="auto", speed_min_rpm=17050.0, speed_max_rpm=19050.0,
-                  boundary_points=21, sd_frf_speed_step_rpm=5000.0, speed_band=0.0,
-                  record_directory=str(tmp_path / "sessions"))
+    probe.create_subscription(DiagnosticArray, "/diagnostics", diag.append, 10)
+    reliable = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    speed = probe.create_publisher(Float64, "spindle_speed", reliable)
+    tool = probe.create_publisher(msgs.ToolChange, "tool_change", reliable)
+    return probe, recs, diag, speed, tool
+
+
+def test_every_answer_on_an_interrupted_cut_is_sd_the_first_included(ros_context, tmp_path):
+    probe, recs, diag, speed, tool = _probe(ros_context)
+    rig = NodeRig(ros_context, probe, record_directory=str(tmp_path / "sessions"), **NARROW)
     try:
-        at = lambda method: [r for r in recs if r.spindle_speed_rpm == 18050.0 and r.method == method]  # noqa: E731
-        assert rig.spin_until(lambda: at("zoa"), 120.0, resend=lambda: speed.publish(Float64(data=18050.0)))
-        assert rig.spin_until(lambda: at("sd"), 300.0), rig.pipeline_status()[1]
-        zoa, sd = at("zoa")[-1], at("sd")[-1]
-        assert zoa.critical_depth_m > 3 * sd.critical_depth_m  # issue 15: the ZOA is 5x too deep here
-        assert sd.critical_depth_m == pytest.approx(ISSUE_SD_18050_MM * 1e-3, rel=0.08)
-        assert sd.stage == "full" and sd.recommended_depth_m <= sd.safety_factor * sd.critical_depth_m * (1 + 1e-12)
-        assert rig.node._sd.child_pid is None  # the child ended after it delivered
+        at = lambda stage: [r for r in recs if r.spindle_speed_rpm == 18050.0 and r.stage == stage]  # noqa: E731
+        assert rig.spin_until(lambda: at("full"), 180.0, resend=lambda: speed.publish(Float64(data=18050.0))), \
+            pipeline_status(diag)[1]
+        assert recs and all(r.method == "sd" for r in recs), [(r.method, r.stage) for r in recs]
+        first = [r for r in recs if r.tool_id == "T1"][0]
+        assert first.stage == "first" and first.spindle_speed_rpm == 18050.0
+        assert first.critical_depth_m == pytest.approx(INDEPENDENT_SD_18050_MM * 1e-3, rel=0.05)
+        assert first.critical_depth_m < ZOA_18050_MM * 1e-3 / 3
+        full = at("full")[-1]
+        assert full.critical_depth_m == pytest.approx(INDEPENDENT_SD_18050_MM * 1e-3, rel=0.05)
+        # the robust depth is at most the plain one, the recommendation the safety factor of it
+        for r in (first, full):
+            assert r.robust_critical_depth_m <= r.critical_depth_m * (1 + 1e-12)
+            assert r.recommended_depth_m == pytest.approx(r.safety_factor * r.robust_critical_depth_m, rel=1e-9)
+
+        # a tool change: T2's first answer is SD too, and so is everything after it
+        n = len(recs)
+        assert rig.spin_until(lambda: any(r.tool_id == "T2" and r.stage == "full" for r in recs[n:]), 180.0,
+                              resend=lambda: tool.publish(msgs.ToolChange(tool_id="T2")))
+        t2 = [r for r in recs[n:] if r.tool_id == "T2"]
+        assert t2[0].method == "sd" and all(r.method == "sd" for r in recs)
+        assert all(math.isfinite(r.critical_depth_m) and r.critical_depth_m > 0 for r in recs)
+    finally:
+        rig.close()
+        probe.destroy_node()
+
+    # the recording, read back by an independent reader (rosbags): no ZOA recommendation in it
+    from rosbags.highlevel import AnyReader
+    from pathlib import Path
+
+    files = sorted(Path(tmp_path / "sessions").rglob("*.mcap"))
+    assert files
+    methods = []
+    with AnyReader([f.parent for f in files[:1]]) as reader:
+        conns = [c for c in reader.connections if c.topic.endswith("stable_depth")]
+        for conn, _, raw in reader.messages(connections=conns):
+            methods.append(reader.deserialize(raw, conn.msgtype).method)
+    assert len(methods) >= 3 and set(methods) == {"sd"}, methods
+
+
+def test_no_sd_depth_is_nan_with_an_error_naming_the_cause(ros_context, tmp_path):
+    """Below 500 rev/min the SD steps would need to resolve hundreds of mode periods per cut: no depth is
+    computed there, and the node says so instead of falling back to the zero-order depth."""
+    probe, recs, diag, speed, _ = _probe(ros_context)
+    rig = NodeRig(ros_context, probe, record_enabled=False, **NARROW)
+    try:
+        assert rig.spin_until(lambda: any(r.spindle_speed_rpm == 300.0 for r in recs), 180.0,
+                              resend=lambda: speed.publish(Float64(data=300.0)))
+        r = [r for r in recs if r.spindle_speed_rpm == 300.0][-1]
+        assert r.method == "sd" and math.isnan(r.critical_depth_m) and math.isnan(r.recommended_depth_m)
+        assert rig.spin_until(lambda: "below 500" in (pipeline_status(diag)[1].get("last_error") or ""), 30.0)
+        st, _ = pipeline_status(diag)
+        assert st.level == st.ERROR
     finally:
         rig.close()
         probe.destroy_node()
 
 
-_PARENT = r"""
-import sys, time
-from rotor_dynamics_ros.model import load_model
-from rotor_dynamics_ros.pipeline.pipeline import Settings
-from rotor_dynamics_ros.ros.sd_follow_up import SdFollowUp
-
-model = load_model()
-follow_up = SdFollowUp(lambda *a: None)
-follow_up.request("T1", model, Settings(stability_method="sd"), model.tool("T1"))  # minutes of work
-print(follow_up.child_pid, flush=True)
-if sys.argv[1] == "close":
-    sys.stdin.readline()  # the test has seen the child alive
-    follow_up.close()
-    print("closed", flush=True)
-time.sleep(600)
-"""
-
-
-@pytest.mark.parametrize("end", ["kill -9", "close"])
-def test_the_child_ends_with_the_node(end):
-    """A node killed with -9 cannot terminate its child: the child sees its pipe to the node close and
-    exits by itself (before, it computed on for minutes, a core of the machine). close() ends it too."""
-    parent = subprocess.Popen([sys.executable, "-c", _PARENT, "close" if end == "close" else "wait"],
-                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        child = int(parent.stdout.readline())
-        time.sleep(1.0)
-        assert not _gone(child), "the SD child ended before the test could end its node"
-        if end == "kill -9":
-            os.kill(parent.pid, signal.SIGKILL)
-            parent.wait(timeout=10)
-        else:
-            parent.stdin.write("close\n")
-            parent.stdin.flush()
-            assert parent.stdout.readline().strip() == "closed"
-        assert wait_until(lambda: _gone(child), 20.0, step_s=0.05), f"SD child {child} outlived its node"
-    finally:
-        if parent.poll() is None:
-            parent.kill()
-            parent.wait()
-        if not _gone(child if "child" in locals() else -1):
-            os.kill(child, signal.SIGKILL)
-
-
-def test_a_child_that_dies_is_reported_and_not_left_running():
-    """A child killed from outside (the OOM killer, an operator) delivers an error for /diagnostics, and
-    the follow-up no longer counts it as running, so the tool's next full answer can start it again."""
+def test_the_first_answer_is_the_sd_window_minimum_of_the_fit_at_the_speed():
+    """Pipeline level: the first answer's robust depth is the smallest SD limit over n(1 ± speed_band)
+    of the fit of the FRF at n, as the readable reference search computes it on its own."""
     from rotor_dynamics_ros.model import load_model
-    from rotor_dynamics_ros.pipeline.pipeline import Settings
-    from rotor_dynamics_ros.ros.sd_follow_up import SdFollowUp
+    from rotor_dynamics_ros.pipeline import Pipeline, Settings
+    from rotor_dynamics_ros.stability import fit_modes
+    from rotor_dynamics_ros.stability.semidiscretization import sd_boundary
 
-    model, delivered = load_model(), []
-    follow_up = SdFollowUp(lambda *a: delivered.append(a))
-    try:
-        follow_up.request("T1", model, Settings(stability_method="sd"), model.tool("T1"))
-        child = follow_up.child_pid
-        time.sleep(0.5)
-        os.kill(child, signal.SIGKILL)
-        assert wait_until(lambda: delivered, 20.0)
-        key, status, text = delivered[0]
-        assert (key, status) == ("T1", "error") and "without a result" in text and "-9" in text, text
-        assert not follow_up.running and follow_up.child_pid is None
-    finally:
-        follow_up.close()
+    pipeline = Pipeline(load_model(), Settings())
+    rec = pipeline.first_recommendation(18050.0, "T1")
+    assert rec.method == "sd" and rec.problem == ""
+    frf = pipeline.frf("T1", 18050.0)
+    tool = pipeline.resolve_tool("T1")
+    cut = pipeline.cutting_conditions(tool)
+    window = np.linspace(18050.0 * 0.98, 18050.0 * 1.02, 41)
+    ref = sd_boundary(fit_modes(frf.frequency_hz, frf.H), cut, window, search="scan",
+                      depth_max=2 * tool.flute_length)
+    i = int(np.argmin(np.abs(window - 18050.0)))
+    assert rec.critical_depth_m == pytest.approx(ref.depth_limit_m[i], rel=2e-3)
+    # the window answer samples the grid; the reference at 10 rpm may find a slightly lower minimum
+    assert ref.depth_limit_m.min() * (1 - 1e-3) <= rec.robust_critical_depth_m <= ref.depth_limit_m.min() * 1.05

@@ -20,12 +20,12 @@ from ..ros.domain_id import claim_domain_id  # bench/bench_recording.py imports 
 RAMP_RPM = (0.0, 5000.0, 10000.0, 15000.0, 20000.0, 25000.0, 30000.0, 35000.0, 40000.0)
 
 
-HEADER = (f"{'tool':<5} {'speed rpm':>9} {'critical mm':>11} {'recommended mm':>14} {'chatter Hz':>10} "
-          f"{'best speed rpm':>14} {'best depth mm':>13} {'latency ms':>10}")
+HEADER = (f"{'tool':<5} {'speed rpm':>9} {'method':>6} {'critical mm':>11} {'recommended mm':>14} "
+          f"{'chatter Hz':>10} {'best speed rpm':>14} {'best depth mm':>13} {'latency ms':>10}")
 
 
 def _line(rec, latency_s) -> str:
-    return (f"{rec.tool_id:<5} {rec.spindle_speed_rpm:9.0f} {1e3 * rec.critical_depth_m:11.3f} "
+    return (f"{rec.tool_id:<5} {rec.spindle_speed_rpm:9.0f} {rec.method:>6} {1e3 * rec.critical_depth_m:11.3f} "
             f"{1e3 * rec.recommended_depth_m:14.3f}{'*' if rec.depth_capped_by_flute_length else ' '}"
             f"{rec.chatter_frequency_hz:9.1f} {rec.best_speed_rpm:14.0f} {1e3 * rec.best_speed_depth_m:13.3f} "
             f"{1e3 * latency_s:10.1f}")
@@ -59,9 +59,14 @@ def _plots(out: Path, frfs: dict, lobes: dict, recs: list) -> list:
     fig, ax = plt.subplots(figsize=(9, 5))
     for k, (tool_id, msg) in enumerate(sorted(lobes.items())):
         color = f"C{k}"
+        solution = "delay equation (SD)" if msg.method == "sd" else "zero-order"
         ax.plot(msg.spindle_speed_rpm, 1e3 * np.asarray(msg.depth_limit_m), lw=1.0, color=color,
-                label=f"{tool_id}: {msg.teeth} teeth, ae {1e3 * msg.radial_depth_m:g} mm, {msg.milling} milling")
-        mine = [r for r in recs if r.tool_id == tool_id]
+                label=f"{tool_id}: {msg.teeth} teeth, ae {1e3 * msg.radial_depth_m:g} mm, {msg.milling} milling, "
+                      f"{solution}")
+        if msg.method == "sd" and len(msg.zoa_spindle_speed_rpm):  # what the SD corrects, beside it
+            ax.plot(msg.zoa_spindle_speed_rpm, 1e3 * np.asarray(msg.zoa_depth_limit_m), "--", lw=0.8,
+                    color=color, alpha=0.6, label=f"{tool_id}: zero-order (ZOA), not used")
+        mine = [r for r in recs if r.tool_id == tool_id and np.isfinite(r.recommended_depth_m)]
         ax.plot([r.spindle_speed_rpm for r in mine], [1e3 * r.recommended_depth_m for r in mine], ".",
                 color=color, ms=7)
     ax.set_xlabel("spindle speed [rev/min]")
@@ -148,7 +153,9 @@ def run(out: Path, timeout_s: float = 30.0) -> int:
             # Let the FRF at this step arrive too (the spindle dwells at each speed for a moment).
             spin_until(lambda: (tool_id, speed) in frfs)
         spin_until(lambda: tool_id in lobes)
-        print("(* = capped at the flute length; latency: from publishing the input to this recommendation)")
+        print("(* = capped at the flute length; method sd: the delay equation (semi-discretization), which "
+              "answers this interrupted cut; nan: no depth, see /diagnostics; latency: from publishing the input "
+              "to this recommendation)")
         for p in _plots(out, frfs, lobes, recs):
             print(f"wrote {p}")
     finally:

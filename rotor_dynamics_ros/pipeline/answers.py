@@ -1,6 +1,7 @@
 """Reading the recommendation off a boundary or off the lobes of one FRF (a mixin of `Pipeline`):
 inside the speed range from the cached speed-dependent boundary, outside it (and for a tool's first
-answer) from the ZOA lobes of the FRF at that very speed. ROS-free."""
+answer) from the FRF at that very speed: its ZOA lobes, or, where the delay equation answers the cut,
+the SD over the speed window around it. ROS-free."""
 from __future__ import annotations
 
 import dataclasses
@@ -19,7 +20,7 @@ BEST_SPEED_TIE = 0.02  # relative; as recommend.recommend's default tie_toleranc
 
 
 class Answers:
-    """Mixin of `Pipeline` (which provides settings, resolve_tool, cutting_conditions, frf, lobe_frf
+    """Mixin of `Pipeline` (which provides settings, sd, resolve_tool, cutting_conditions, frf, lobe_frf
     and band)."""
 
     def recommendation_in_range(self, speed: float, boundary, tool, chosen=None) -> Recommendation:
@@ -52,7 +53,48 @@ class Answers:
                          safety_factor=s.safety_factor, flute_length=tool.flute_length, speed_band=s.speed_band,
                          band_boundaries=band_boundaries, **kwargs)
 
-    def recommendation(self, frf, boundary, cutting, tool, refine: bool = True, lobes=None) -> Recommendation:
+    def no_answer(self, speed: float, tool, problem: str) -> Recommendation:
+        """No depth at `speed`: every depth NaN, method 'sd', and `problem` (why) for /diagnostics. What
+        the node publishes where the delay equation should answer and cannot; never the ZOA's depth."""
+        s = self.settings
+        nan = float("nan")
+        return Recommendation(
+            spindle_speed_rpm=float(speed), critical_depth_m=nan, recommended_depth_m=nan,
+            safety_factor=float(s.safety_factor), chatter_frequency_hz=nan, lobe_index=-1, best_speed_rpm=nan,
+            best_speed_depth_m=nan, best_speed_critical_depth_m=nan, speed_min_rpm=float(s.speed_min_rpm),
+            speed_max_rpm=float(s.speed_max_rpm), feed_angle_deg=float(s.feed_angle_deg),
+            depth_capped_by_flute_length=False, flute_length_m=tool.flute_length, speed_band=float(s.speed_band),
+            limited_by="plain", method="sd", problem=problem)
+
+    def window_recommendation(self, speed: float, tool, cutting, frf=None, chosen=None) -> Recommendation:
+        """The SD answer at `speed` from the FRF at that speed alone (SdStage.window): the critical depth
+        there and the robust one, the smallest over speed·(1 ± speed_band), the speed band's best speed
+        within that window, or, where `chosen` (the tool's full SD boundary) is given and the speed
+        outside the range, its best speed in the range. NaN depths (no_answer) where the fit or the SD
+        fails."""
+        try:
+            window, sd = self.sd.window(tool, cutting, speed, frf=frf)
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+            return self.no_answer(speed, tool, f"semi-discretization at {speed:g} rev/min: "
+                                               f"{type(exc).__name__}: {exc}")
+        s = self.settings
+        rec = recommend(window, speed, speed_min_rpm=float(window.speed_rpm.min()),
+                        speed_max_rpm=float(window.speed_rpm.max()), safety_factor=s.safety_factor,
+                        flute_length=tool.flute_length, speed_band=s.speed_band, tie_tolerance=BEST_SPEED_TIE,
+                        jump=JUMP)
+        i = int(np.argmin(np.abs(sd.speed_rpm - speed)))
+        rec = dataclasses.replace(rec, method="sd", fragile=bool(sd.fragile[i]), lobe_index=-1)
+        if chosen is not None:
+            best = self._recommend(chosen.boundary, float(np.clip(speed, s.speed_min_rpm, s.speed_max_rpm)),
+                                   tool, (), tie_tolerance=BEST_SPEED_TIE, jump=JUMP)
+            rec = dataclasses.replace(rec, **{k: getattr(best, k) for k in (
+                "best_speed_rpm", "best_speed_depth_m", "best_speed_critical_depth_m", "speed_min_rpm",
+                "speed_max_rpm", "robust_best_speed_rpm", "robust_best_speed_critical_depth_m",
+                "robust_best_speed_depth_m")})
+        return rec
+
+    def recommendation(self, frf, boundary, cutting, tool, refine: bool = True, lobes=None,
+                       chosen=None) -> Recommendation:
         """The recommendation at frf.speed_rpm from the ZOA lobes of that very FRF, refined for the lobes
         (`lobe_frf`; docs/node.md).
 
@@ -61,10 +103,14 @@ class Answers:
         frequency of a_lim, which no lobe goes below; that value is used (conservative), with
         lobe_index -1. The best speed always comes from the speed-dependent `boundary`. lobes: the
         ZOA lobes of this FRF reaching down to at least its speed, if the caller has them (used at and
-        above MIN_LOBE_SPEED_RPM instead of computing them).
+        above MIN_LOBE_SPEED_RPM instead of computing them). Where the delay equation answers the cut
+        (SdStage.wanted) it is the SD window answer at this speed instead (window_recommendation; chosen:
+        the tool's SD boundary, for the best speed), never the ZOA's.
         """
         s = self.settings
         speed = float(frf.speed_rpm)
+        if self.sd.wanted(cutting):
+            return self.window_recommendation(speed, tool, cutting, frf=frf, chosen=chosen)
         if speed >= MIN_LOBE_SPEED_RPM:
             if lobes is None:
                 f, H = self.lobe_frf(tool, speed, cutting, frf=frf) if refine else (frf.frequency_hz, frf.H)
@@ -92,10 +138,14 @@ class Answers:
         speed-dependent boundary exists (stage "first" of the message): the ZOA lobes of that FRF on
         the published frequency grid (not refined for the lobes: milliseconds instead of a second), its
         critical depth at the speed, and the best speed from the same lobes over the speed range, i.e.
-        as if the FRF did not change with speed. `recommendation` then gives the "full" one."""
+        as if the FRF did not change with speed. `recommendation` then gives the "full" one. Where the
+        delay equation answers the cut: the SD over the speed window from the modal fit of that FRF
+        (window_recommendation; tens of milliseconds), never the ZOA's depth."""
         tool = self.resolve_tool(tool)
         cutting = self.cutting_conditions(tool)
         frf = self.frf(tool, speed_rpm) if frf is None else frf
+        if self.sd.wanted(cutting):
+            return self.window_recommendation(float(speed_rpm), tool, cutting, frf=frf)
         s = self.settings
         low = min(s.speed_min_rpm, speed_rpm) if speed_rpm >= MIN_LOBE_SPEED_RPM else s.speed_min_rpm
         lobes = stability.zoa_lobes(frf.frequency_hz, frf.H, cutting, speed_min_rpm=low)

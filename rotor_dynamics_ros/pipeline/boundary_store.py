@@ -82,39 +82,27 @@ class BoundaryStore:
 
     def load(self, key: str, cutting=None):
         """(Boundary, frf_speeds_rpm) stored under key, or None (missing or unreadable)."""
-        p = self.path(key)
-        try:
-            if not p.is_file() or p.stat().st_size > BOUNDARY_FILE_MAX_BYTES:
-                return None
-            with np.load(p, allow_pickle=False) as z:
-                if int(z["format"]) != _FORMAT:
-                    return None
-                b = Boundary(speed_rpm=z["speed_rpm"], depth_limit_m=z["depth_limit_m"],
-                             chatter_frequency_hz=z["chatter_frequency_hz"], lobe=z["lobe"], cutting=cutting)
-                frf_speeds = z["frf_speeds_rpm"]
-        except (OSError, KeyError, ValueError):
+        z = self.load_arrays(key, ("speed_rpm", "depth_limit_m", "chatter_frequency_hz", "lobe"), ("frf_speeds_rpm",))
+        if z is None:
             return None
-        if not (b.speed_rpm.shape == b.depth_limit_m.shape == b.chatter_frequency_hz.shape == b.lobe.shape):
-            return None
-        for a in (b.speed_rpm, b.depth_limit_m, b.chatter_frequency_hz, b.lobe, frf_speeds):
-            a.setflags(write=False)
-        try:
-            os.utime(p)  # used now: the pruning removes the least recently used first
-        except OSError:
-            pass
-        self.loads += 1
-        return b, frf_speeds
+        b = Boundary(speed_rpm=z["speed_rpm"], depth_limit_m=z["depth_limit_m"],
+                     chatter_frequency_hz=z["chatter_frequency_hz"], lobe=z["lobe"], cutting=cutting)
+        return b, z["frf_speeds_rpm"]
 
     def save(self, key: str, boundary, frf_speeds_rpm=()) -> None:
         """Write the boundary under key, atomically; an unwritable directory is ignored (the store
         is a cache: the node computes without it)."""
+        self.save_arrays(key, speed_rpm=boundary.speed_rpm, depth_limit_m=boundary.depth_limit_m,
+                         chatter_frequency_hz=boundary.chatter_frequency_hz, lobe=boundary.lobe,
+                         frf_speeds_rpm=np.asarray(frf_speeds_rpm, dtype=float))
+
+    def save_arrays(self, key: str, **arrays) -> None:
+        """Write named arrays (numbers or fixed-width text, no objects) under key, atomically; as save."""
         try:
             self.directory.mkdir(parents=True, exist_ok=True)
             fd, tmp = tempfile.mkstemp(prefix=f".{key[:16]}-", suffix=".npz", dir=self.directory)
             with os.fdopen(fd, "wb") as fh:
-                np.savez(fh, format=np.int64(_FORMAT), speed_rpm=boundary.speed_rpm,
-                         depth_limit_m=boundary.depth_limit_m, chatter_frequency_hz=boundary.chatter_frequency_hz,
-                         lobe=boundary.lobe, frf_speeds_rpm=np.asarray(frf_speeds_rpm, dtype=float))
+                np.savez(fh, format=np.int64(_FORMAT), **arrays)
             os.replace(tmp, self.path(key))
             self.saves += 1
             self.prune(keep=key)
@@ -123,6 +111,30 @@ class BoundaryStore:
                 os.unlink(tmp)  # noqa: F821 (only bound once mkstemp succeeded)
             except (OSError, NameError):
                 pass
+
+    def load_arrays(self, key: str, names, others=()) -> dict | None:
+        """The arrays `names` (all of one shape) and `others` stored under key (read-only), or None
+        (missing, unreadable, incomplete, or of unequal shapes). Reading marks the file used."""
+        p = self.path(key)
+        try:
+            if not p.is_file() or p.stat().st_size > BOUNDARY_FILE_MAX_BYTES:
+                return None
+            with np.load(p, allow_pickle=False) as z:
+                if int(z["format"]) != _FORMAT:
+                    return None
+                out = {n: z[n] for n in (*names, *others)}
+        except (OSError, KeyError, ValueError):
+            return None
+        if len({out[n].shape for n in names}) != 1:
+            return None
+        for a in out.values():
+            a.setflags(write=False)
+        try:
+            os.utime(p)
+        except OSError:
+            pass
+        self.loads += 1
+        return out
 
     def prune(self, keep: str | None = None) -> int:
         """Remove the least recently used boundaries (oldest mtime first) until the store holds at most

@@ -33,16 +33,19 @@ import numpy as np
 
 from ..stability import zoa as stability
 from ..assembly import Assembly
-from ..stability import refine_for_lobes, resolve, speed_dependent_boundary
+from ..stability import choose, refine_for_lobes, speed_dependent_boundary
+from ..stability.semidiscretization import SdBoundary
 from .answers import BEST_SPEED_TIE, JUMP, MIN_LOBE_SPEED_RPM, Answers
 from .band import parameter_band, sampled_band
 from .sd_stage import SdStage
 from .settings import Settings, check_speed
 from .work import Cancelled, assembly_cache_entries, lobe_problem
 
-__all__ = ["BoundaryInterrupted", "Pipeline", "PipelineResult", "compute_sd_boundary", "MIN_LOBE_SPEED_RPM"]
+__all__ = ["BoundaryInterrupted", "Pipeline", "PipelineResult", "MIN_LOBE_SPEED_RPM"]
 
 MIN_NODE_STEP = 0.125  # finest FRF-speed interval, relative to frf_speed_step_rpm (see Pipeline.boundary)
+SD_FORMAT = 2  # the stored SD boundary: its layout and the search that made it (part of its key)
+SD_ARRAYS = ("speed_rpm", "depth_limit_m", "chatter_frequency_hz", "multiplier", "kind", "fragile", "step_counts")
 
 
 class BoundaryInterrupted(Exception):
@@ -74,8 +77,9 @@ class PipelineResult:
 
 
 
-class Pipeline(Answers, SdStage):
-    """Keeps one `Assembly` (its per-speed spindle cache) and a per-(tool, cutting) boundary cache.
+class Pipeline(Answers):
+    """Keeps one `Assembly` (its per-speed spindle cache) and a per-(tool, cutting) boundary cache, and
+    owns the SD stage (`sd`: the delay-equation boundaries, where the stability method wants them).
 
     `compute(speed_rpm, tool)` is deterministic for a given (model, settings, speed, tool): the caches
     only change how long it takes, never the numbers.
@@ -104,9 +108,8 @@ class Pipeline(Answers, SdStage):
         # Whole results per (tool, speed): a tool change back to a tool already used at this speed.
         self._results: OrderedDict = OrderedDict()
         self._result_cache_size = 8
-        # (tool, cutting) -> ChosenBoundary with the SD boundary, once computed (sd_boundary)
-        self._sd: OrderedDict = OrderedDict()
-        self.sd_computations = 0
+        self.sd = SdStage(self.settings, self.frf, boundary_cache_size)
+        self.sd_failures: dict = {}  # (tool, cutting) -> why its SD boundary could not be computed
         # should_stop(): set by the node; checked before each FRF of a boundary and of the lobe
         # refinement, and inside them before each segment while a boundary runs (_interruptible),
         # it abandons the computation (Cancelled) once a newer input made it useless.
@@ -184,19 +187,29 @@ class Pipeline(Answers, SdStage):
             cutting = self.cutting_conditions(tool) if cutting is None else cutting
         except ValueError:
             return False
-        return (tool, cutting) in self._boundaries or (
+        zoa = (tool, cutting) in self._boundaries or (
             self.store is not None and self._store_key(tool, cutting) in self.store)
+        if not zoa or not self.sd.wanted(cutting):
+            return zoa
+        return self.sd.cached(tool, cutting) is not None or (tool, cutting) in self.sd_failures or (
+            self.store is not None and self._store_key(tool, cutting, sd=True) in self.store)
 
-    def _store_key(self, tool, cutting) -> str:
-        return self.store.key(self.model, tool, cutting, self.settings, extra=(JUMP, MIN_NODE_STEP, BEST_SPEED_TIE))
+    def _store_key(self, tool, cutting, sd: bool = False) -> str:
+        extra = (JUMP, MIN_NODE_STEP, BEST_SPEED_TIE)
+        if sd:  # the SD boundary: its own file, which also depends on its node speeds and the SD code
+            extra += ("sd", tuple(self.settings.sd_frf_speeds_rpm), SD_FORMAT)
+        return self.store.key(self.model, tool, cutting, self.settings, extra=extra)
 
     def is_cached(self, tool) -> bool:
         """True if the boundary for `tool` under these settings is cached (a tool change is then cheap)."""
         tool = self.resolve_tool(tool)
         try:
-            return (tool, self.cutting_conditions(tool)) in self._boundaries
+            cutting = self.cutting_conditions(tool)
         except ValueError:
             return False
+        return (tool, cutting) in self._boundaries and (
+            not self.sd.wanted(cutting) or self.sd.cached(tool, cutting) is not None
+            or (tool, cutting) in self.sd_failures)
 
     def cached_recommendation(self, speed_rpm: float, tool):
         """What `compute(speed_rpm, tool).recommendation` will be, if it can be had from the caches
@@ -215,8 +228,12 @@ class Pipeline(Answers, SdStage):
             return None
         if boundary is None:
             return None
-        chosen = self._sd.get((tool, cutting)) if resolve(s.stability_method, cutting) == "sd" else None
-        return self.recommendation_in_range(float(speed_rpm), boundary, tool, chosen)
+        if not self.sd.wanted(cutting):
+            return self.recommendation_in_range(float(speed_rpm), boundary, tool)
+        if (tool, cutting) in self.sd_failures:
+            return self.no_answer(float(speed_rpm), tool, self.sd_failures[(tool, cutting)])
+        chosen = self.sd.cached(tool, cutting)
+        return None if chosen is None else self.recommendation_in_range(float(speed_rpm), boundary, tool, chosen)
 
     def boundary(self, tool, cutting=None, should_stop=None) -> stability.Boundary:
         """Speed-dependent stability boundary for `tool` on settings.boundary_speed_rpm (cached, and
@@ -258,6 +275,56 @@ class Pipeline(Answers, SdStage):
             self.boundary_frf_speeds.pop(old, None)
             self._bands.pop(old, None)
         return boundary
+
+    def answering(self, tool, cutting=None, should_stop=None):
+        """(ZOA boundary, ChosenBoundary or None, problem): the boundaries that answer for `tool`: the ZOA
+        one (`boundary`) and, where the stability method wants the delay equation for its cut, the SD
+        one (`sd_boundary`), or None with the reason it could not be computed (problem, '' else)."""
+        tool = self.resolve_tool(tool)
+        cutting = self.cutting_conditions(tool) if cutting is None else cutting
+        zoa = self.boundary(tool, cutting, should_stop)
+        if not self.sd.wanted(cutting):
+            return zoa, None, ""
+        failed = self.sd_failures.get((tool, cutting))
+        if failed is not None:
+            return zoa, None, failed
+        try:
+            return zoa, self.sd_boundary(tool, cutting, zoa, should_stop), ""
+        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+            problem = f"semi-discretization of tool {tool.id!r}: {type(exc).__name__}: {exc}"
+            self.sd_failures[(tool, cutting)] = problem
+            return zoa, None, problem
+
+    def sd_boundary(self, tool, cutting, zoa, should_stop=None):
+        """The SD ChosenBoundary of `tool` (SdStage.boundary), read from / written to the store."""
+        chosen = self.sd.cached(tool, cutting)
+        if chosen is not None:
+            return chosen
+        skey = None if self.store is None else self._store_key(tool, cutting, sd=True)
+        arrays = None if skey is None else self.store.load_arrays(skey, SD_ARRAYS)
+        if arrays is not None and arrays["speed_rpm"].shape == zoa.speed_rpm.shape:
+            sd = SdBoundary(arrays["speed_rpm"], arrays["depth_limit_m"], arrays["chatter_frequency_hz"],
+                            arrays["multiplier"], arrays["kind"].astype(str), arrays["fragile"].astype(bool),
+                            int(arrays["step_counts"].max()), arrays["step_counts"])
+            chosen = choose(zoa, sd)
+            self.sd.install(tool, cutting, chosen)
+            self.boundaries_loaded += 1
+            return chosen
+
+        def poll():
+            if should_stop is not None and should_stop():
+                raise BoundaryInterrupted(f"SD boundary of tool {tool.id!r} interrupted")
+            self._check_stop()
+
+        chosen = self._interruptible(should_stop, f"SD boundary of tool {tool.id!r}",
+                                     lambda: self.sd.boundary(tool, cutting, zoa, poll))
+        if skey is not None:
+            sd = chosen.sd
+            self.store.save_arrays(skey, speed_rpm=sd.speed_rpm, depth_limit_m=sd.depth_limit_m,
+                                   chatter_frequency_hz=sd.chatter_frequency_hz, multiplier=sd.multiplier,
+                                   kind=np.asarray(sd.kind, dtype="U4"), fragile=np.asarray(sd.fragile),
+                                   step_counts=np.asarray(sd.step_counts))
+        return chosen
 
     def _interruptible(self, should_stop, what: str, compute):
         """compute() with both assemblies polling should_stop (and the node's should_stop attribute)
@@ -371,22 +438,23 @@ class Pipeline(Answers, SdStage):
                     self.prepare_speed(speed, should_stop)
                 except ValueError:  # only a head start for later changes: each holder fails on its own tool
                     pass
-        boundary = self.boundary(tool, cutting, should_stop)
+        boundary, chosen, problem = self.answering(tool, cutting, should_stop)
         t1 = time.perf_counter()
         s = self.settings
         rec = None
         in_range = s.speed_min_rpm <= speed <= s.speed_max_rpm
-        chosen = self._sd.get((tool, cutting)) if resolve(s.stability_method, cutting) == "sd" else None
-        if in_range:
+        if problem:  # the delay equation should answer and could not: no depth, never the ZOA's
+            rec = self.no_answer(speed, tool, problem)
+        elif in_range:
             rec = self.recommendation_in_range(speed, boundary, tool, chosen)
-            if on_recommendation is not None:
-                on_recommendation(rec)
+        if rec is not None and on_recommendation is not None:
+            on_recommendation(rec)
         t2 = time.perf_counter()
         if frf is None:  # (not abandoned for a newer tool: every answered state gets its FRF)
             frf = self.frf(tool, speed)
         t3 = time.perf_counter()
         if rec is None:
-            rec = self.recommendation(frf, boundary, cutting, tool)
+            rec = self.recommendation(frf, boundary, cutting, tool, chosen=chosen)
             if on_recommendation is not None:
                 on_recommendation(rec)
         t4 = time.perf_counter()
@@ -401,7 +469,3 @@ class Pipeline(Answers, SdStage):
         return result
 
 
-def compute_sd_boundary(model, settings: Settings, tool) -> ChosenBoundary:
-    """The SD boundary of `tool` under `settings`, from scratch (what the node's follow-up process runs:
-    a fresh Pipeline, so nothing but the frozen model, settings and tool need cross a process boundary)."""
-    return Pipeline(model, settings).sd_boundary(tool)

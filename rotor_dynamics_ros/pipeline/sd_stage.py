@@ -1,59 +1,123 @@
-"""The delay-equation (SD) stage of a tool's boundary (a mixin of `Pipeline`): whether the stability
-method wants it, computing it from the modal fits of the lobe FRFs, taking one computed in another
-process (the node's follow-up), and which boundary then answers. ROS-free."""
+"""The delay-equation (SD) answers of a Pipeline, ROS-free: whether the stability method wants them, a
+tool's SD boundary over the speed range (from the modal fits of its FRFs at the SD node speeds), and
+the SD limits over the speed window around one speed from the FRF at that speed alone (a first answer,
+or a speed outside the range). One `SdStage` per Pipeline owns the cache of computed boundaries.
+
+Why both exist: on an interrupted cut the zero-order (ZOA) depth is up to 5× too deep (the flip lobes),
+so where `auto` or `sd` asks for SD, no ZOA depth is ever the answer. The window answer takes one FRF,
+one modal fit (fit_modes) and the SD at the boundary's grid speeds within n·(1 ± speed_band): a few
+tens of milliseconds; the boundary takes the fits at settings.sd_frf_speeds_rpm and the SD at every
+grid speed (stability/sd_continuation.py): seconds.
+"""
 from __future__ import annotations
 
-from ..stability import ChosenBoundary, choose, resolve, speed_dependent_sd
+from collections import OrderedDict
 
-__all__ = ["SdStage"]
+import numpy as np
+
+from ..stability import ChosenBoundary, choose, fit_modes, resolve, sd_boundary
+from ..stability.zoa import Boundary
+
+__all__ = ["SdStage", "SD_MIN_SPEED_RPM", "WINDOW_MAX_SPEEDS"]
+
+SD_MIN_SPEED_RPM = 500.0  # below this no SD answer is given (the steps grow as 1/speed; docs/stability.md)
+WINDOW_MAX_SPEEDS = 17  # grid speeds of a window answer at most (plus the speed itself)
 
 
 class SdStage:
-    """Mixin of `Pipeline` (which provides settings, resolve_tool, cutting_conditions, boundary,
-    lobe_frf, and the caches _sd, _results and _boundary_cache_size)."""
+    """The SD boundaries of one Pipeline's tools (an LRU of `cache_size`), and the window answers.
 
-    def sd_wanted(self, tool) -> bool:
-        """True if settings.stability_method (auto's rule: stability/method.py) asks for the SD boundary
-        for `tool` and it is not computed yet."""
-        tool = self.resolve_tool(tool)
-        try:
-            cutting = self.cutting_conditions(tool)
-        except ValueError:
-            return False
-        return resolve(self.settings.stability_method, cutting) == "sd" and (tool, cutting) not in self._sd
+    settings: the pipeline's Settings; frf_at(tool, speed) -> ToolTipFrf on the published grid (the
+    pipeline's cached FRF); poll: a callable polled between steps of a boundary (it raises to stop it)."""
 
-    def sd_boundary(self, tool) -> ChosenBoundary:
-        """The boundary that answers once SD is in: SD on settings.boundary_speed_rpm from the modal fits
-        of the lobe FRFs at settings.sd_frf_speeds_rpm (nearest node per speed), the ZOA boundary where the
-        SD limit is fragile (stability.choose). Slow (a modal fit per node): the node runs it idle."""
-        tool = self.resolve_tool(tool)
-        cutting = self.cutting_conditions(tool)
+    def __init__(self, settings, frf_at, cache_size: int = 32):
+        self.settings = settings
+        self._frf_at = frf_at
+        self._boundaries: OrderedDict = OrderedDict()
+        self._cache_size = int(cache_size)
+        self.computations = 0
+        self._fits: OrderedDict = OrderedDict()  # (tool, speed) -> ModalModel, the nodes of the last tools
+
+    def wanted(self, cutting) -> bool:
+        """True if settings.stability_method (auto's rule: stability/method.py) answers `cutting` by SD."""
+        return resolve(self.settings.stability_method, cutting) == "sd"
+
+    def cached(self, tool, cutting) -> ChosenBoundary | None:
+        return self._boundaries.get((tool, cutting))
+
+    def depth_max(self, tool) -> float:
+        """The deepest depth searched (m): twice the flute length (default 50 mm), as the ZOA's range."""
+        return 2.0 * (tool.flute_length or 0.05)
+
+    def install(self, tool, cutting, chosen: ChosenBoundary) -> None:
+        """Take a boundary computed before (the store)."""
+        self._boundaries[(tool, cutting)] = chosen
+        while len(self._boundaries) > self._cache_size:
+            self._boundaries.popitem(last=False)
+
+    def fit(self, tool, speed: float, frf=None):
+        """The ModalModel of the tool-tip FRF of `tool` at `speed` (published grid), kept for the SD
+        node speeds of the recent tools."""
+        key = (tool, float(speed))
+        hit = self._fits.get(key)
+        if hit is None:
+            frf = self._frf_at(tool, speed) if frf is None else frf
+            hit = self._fits[key] = fit_modes(frf.frequency_hz, frf.H)
+            while len(self._fits) > 2 * self.settings.sd_frf_speeds_rpm.size:
+                self._fits.popitem(last=False)
+        return hit
+
+    def boundary(self, tool, cutting, zoa: Boundary, poll=None) -> ChosenBoundary:
+        """The answering boundary of `tool`: SD on settings.boundary_speed_rpm, each speed from the fit
+        of its nearest SD node, the ZOA boundary `zoa` (same grid) where the SD limit is fragile
+        (stability.choose). poll: polled before each fit and during the SD (it raises to stop)."""
         key = (tool, cutting)
-        if key in self._sd:
-            return self._sd[key]
-        zoa = self.boundary(tool, cutting)
+        hit = self._boundaries.get(key)
+        if hit is not None:
+            self._boundaries.move_to_end(key)
+            return hit
         s = self.settings
-        depth_max = 2.0 * (tool.flute_length or 0.05)
-        sd = speed_dependent_sd(lambda n: self.lobe_frf(tool, n, cutting), s.sd_frf_speeds_rpm, cutting,
-                                s.boundary_speed_rpm, depth_max_m=depth_max)
-        chosen = self._sd[key] = choose(zoa, sd)
-        self.sd_computations += 1
-        while len(self._sd) > self._boundary_cache_size:
-            self._sd.popitem(last=False)
-        self._results.clear()  # results made before it used the ZOA boundary
+        grid = s.boundary_speed_rpm
+        nodes = s.sd_frf_speeds_rpm
+        near = np.argmin(np.abs(grid[:, None] - nodes[None, :]), axis=1)
+        depth = np.full(grid.size, np.inf)
+        freq, mu = np.full(grid.size, np.nan), np.full(grid.size, np.nan + 0j)
+        kind, fragile = np.full(grid.size, "none", dtype="<U4"), np.zeros(grid.size, dtype=bool)
+        steps = np.zeros(grid.size, dtype=int)
+        for j in np.unique(near):
+            if poll is not None:
+                poll()
+            rows = np.flatnonzero(near == j)
+            b = sd_boundary(self.fit(tool, float(nodes[j])), cutting, grid[rows], depth_max=self.depth_max(tool),
+                            poll=poll)
+            depth[rows], freq[rows], mu[rows], kind[rows], fragile[rows] = (
+                b.depth_limit_m, b.chatter_frequency_hz, b.multiplier, b.kind, b.fragile)
+            steps[rows] = b.step_counts
+        from ..stability.semidiscretization import SdBoundary
+
+        chosen = choose(zoa, SdBoundary(grid, depth, freq, mu, kind, fragile, int(steps.max()), steps))
+        self.computations += 1
+        self.install(tool, cutting, chosen)
         return chosen
 
-    def install_sd(self, tool, chosen: ChosenBoundary) -> None:
-        """Take an SD boundary computed elsewhere (compute_sd_boundary in another process) for `tool`."""
-        tool = self.resolve_tool(tool)
-        self._sd[(tool, self.cutting_conditions(tool))] = chosen
-        self._results.clear()
-
-    def answering_boundary(self, tool, cutting=None):
-        """(boundary, ChosenBoundary or None): the SD one where it is computed and wanted, else the ZOA."""
-        tool = self.resolve_tool(tool)
-        cutting = self.cutting_conditions(tool) if cutting is None else cutting
-        chosen = self._sd.get((tool, cutting))
-        if chosen is not None and resolve(self.settings.stability_method, cutting) == "sd":
-            return chosen.boundary, chosen
-        return self.boundary(tool, cutting), None
+    def window(self, tool, cutting, speed: float, frf=None):
+        """(Boundary over the speed window, SdBoundary there) from the FRF at `speed` alone: the SD
+        limits at the boundary's grid speeds within speed·(1 ± speed_band) and at the speed itself
+        (at most WINDOW_MAX_SPEEDS of them, evenly). ValueError (the fit or the SD) names the cause;
+        below SD_MIN_SPEED_RPM a ValueError says so."""
+        if speed < SD_MIN_SPEED_RPM:
+            raise ValueError(f"spindle_speed: {speed:g} rev/min is below {SD_MIN_SPEED_RPM:g}, where no SD "
+                             "stable depth is computed")
+        s = self.settings
+        grid = s.boundary_speed_rpm
+        lo, hi = speed * (1 - s.speed_band), speed * (1 + s.speed_band)
+        inside = grid[(grid >= lo) & (grid <= hi)]
+        if inside.size > WINDOW_MAX_SPEEDS:
+            inside = inside[np.linspace(0, inside.size - 1, WINDOW_MAX_SPEEDS).round().astype(int)]
+        speeds = np.unique(np.concatenate([inside, [lo, speed, hi]]))
+        speeds = speeds[speeds >= SD_MIN_SPEED_RPM]
+        frf = self._frf_at(tool, speed) if frf is None else frf
+        model = fit_modes(frf.frequency_hz, frf.H)
+        sd = sd_boundary(model, cutting, speeds, depth_max=self.depth_max(tool))
+        b = Boundary(sd.speed_rpm, sd.depth_limit_m, sd.chatter_frequency_hz, np.full(speeds.size, -1), cutting, "sd")
+        return b, sd

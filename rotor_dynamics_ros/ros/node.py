@@ -22,7 +22,6 @@ from std_srvs.srv import Trigger
 
 from ..messages import conversions
 from ..messages.cdr_length import trimmed
-from .sd_follow_up import SdFollowUp
 from .inbox import LatestInbox
 from ..model import DEFAULT_MODEL_PATH, load_model
 from .diagnostics import DiagnosticsHost
@@ -130,8 +129,6 @@ class RotorDynamicsNode(WorkerHost, GuardHost, RecordingHost, DiagnosticsHost, N
         # The initial tool's lobes first (published at once), then every other library tool when idle.
         self._to_warm = [t for t in self.model.tools if t != self.tool]
         self.inbox.put("warm", True)
-        self._sd = SdFollowUp(lambda key, status, value: self.inbox.put("sd", (key, status, value)))
-        self._sd_timer = None  # the pending start of the SD follow-up (_request_sd)
         self._worker = threading.Thread(target=self._work, name="rotor_dynamics_pipeline", daemon=True)
         self._worker.start()
         self.create_timer(1.0, self.publish_diagnostics)
@@ -283,6 +280,8 @@ class RotorDynamicsNode(WorkerHost, GuardHost, RecordingHost, DiagnosticsHost, N
             self._fast_key = (tool, speed)
             self._fast_seq += 1
             self._publish_recommendation_locked(rec, tool, pipeline.settings)
+        if rec.problem:
+            self._report_error(rec.problem)
 
     # ------------------------------------------------------------------------------ outputs
     def _publish(self, pub, msg) -> None:
@@ -296,6 +295,8 @@ class RotorDynamicsNode(WorkerHost, GuardHost, RecordingHost, DiagnosticsHost, N
     def _publish_recommendation(self, rec, tool, settings, stage="full") -> None:
         with self._lock:
             self._publish_recommendation_locked(rec, tool, settings, stage)
+        if rec.problem:  # published without a depth (NaN): say why
+            self._report_error(rec.problem)
 
     def _publish_recommendation_locked(self, rec, tool, settings, stage="full") -> None:
         self.computations += 1  # counters first, so whoever sees the output sees them too
@@ -335,11 +336,6 @@ class RotorDynamicsNode(WorkerHost, GuardHost, RecordingHost, DiagnosticsHost, N
     def close(self) -> None:
         """Stop the worker and close the recorder (idempotent). Call before destroy_node()."""
         if hasattr(self, "inbox"):
-            with self._lock:
-                timer, self._sd_timer = self._sd_timer, None
-            if timer is not None:
-                timer.cancel()
-            self._sd.close()  # the SD follow-up's child process too
             self.inbox.close()  # no new job; the current one may still finish and publish in the wait
             self._worker.join(timeout=CLOSE_WAIT_S)
         with self._lock:  # no publish is in progress once this is set, and none starts after it

@@ -1,7 +1,7 @@
 """The node's worker thread (a mixin of `RotorDynamicsNode`): it takes the coalesced inputs from the
 inbox, answers them through the Pipeline (first stage, then full), fills the boundary cache for the
-library in the background, yields to new inputs, and asks for the SD follow-up. The node's executor
-thread only receives and publishes; docs/node.md, "Threads, coalescing, caches"."""
+library in the background and yields to new inputs. The node's executor thread only receives and
+publishes; docs/node.md, "Threads, coalescing, caches"."""
 from __future__ import annotations
 
 import threading
@@ -12,14 +12,12 @@ from ..numerics.limits import cap_text
 from ..pipeline import BoundaryInterrupted, Pipeline
 from ..pipeline.work import Cancelled
 
-__all__ = ["SD_SETTLE_S", "WorkerHost"]
-
-SD_SETTLE_S = 3.0  # a tool stays this long after its full answer before its SD follow-up starts
+__all__ = ["WorkerHost"]
 
 
 class WorkerHost:
-    """Mixin of the node (which provides inbox, pipeline, tool, model, _lock, _sd, _store, the
-    publishing and recording methods, and the guard's _check_tool, _job_began, _job_ended)."""
+    """Mixin of the node (which provides inbox, pipeline, tool, model, _lock, _store, the publishing and
+    recording methods, and the guard's _check_tool, _job_began, _job_ended)."""
 
     def _work(self) -> None:
         while True:
@@ -43,7 +41,7 @@ class WorkerHost:
                     self._answering = self._speed
                     try:
                         self._check_tool(tool, f"tool {tool.id}")  # what a ToolChange would be refused
-                        self.pipeline.boundary(tool, should_stop=self._should_stop)
+                        self.pipeline.answering(tool, should_stop=self._should_stop)  # ZOA and SD
                     except BoundaryInterrupted:  # an input arrived: answer it, then carry on here
                         self.abandoned += 1
                         self._warm_first(tool)
@@ -98,10 +96,6 @@ class WorkerHost:
         seq = self._fast_seq
         force = False
         pipeline, tool = self.pipeline, self.tool
-        if "sd" in job:  # the SD follow-up is in: answer from it from now on
-            force = self._take_sd(job.pop("sd"))
-            if not (force or job):
-                return
         if "config" in job:
             model, model_file, settings, new_tool = job["config"]
             keep = model is self.model and (settings.frequency_step_hz, settings.frequency_max_hz, settings.method) == (
@@ -131,12 +125,15 @@ class WorkerHost:
         self.state = "computing"
         if speed is None:  # nothing to answer yet: compute this tool's lobes and publish them
             try:
-                lobes = pipeline.boundary(tool, should_stop=self._should_stop)
+                zoa, chosen, problem = pipeline.answering(tool, should_stop=self._should_stop)
             except BoundaryInterrupted:  # an input arrived: the lobes follow in the background
                 self._yielded(pipeline, tool, job, None)
                 return
             self._accept(pipeline, tool, job)
-            self._publish_lobes(tool, lobes, pipeline.cutting_conditions(tool), pipeline.settings)
+            if problem:
+                self._report_error(problem)
+            self._publish_lobes(tool, zoa if chosen is None else chosen, pipeline.cutting_conditions(tool),
+                                pipeline.settings)
             self.state = "waiting for spindle_speed"
             self.publish_diagnostics()
             return
@@ -169,53 +166,17 @@ class WorkerHost:
         self._speed = speed
         self._publish_result(result, tool, pipeline.settings)
 
-    def _take_sd(self, delivered) -> bool:
-        (model, settings, tool), status, value = delivered
-        pipeline = self.pipeline
-        if status != "ok":
-            self._report_error(f"semi-discretization for tool {tool.id}: {value}")
-            return False
-        if model is not pipeline.model or settings != pipeline.settings:
-            return False  # computed for a configuration no longer in force
-        pipeline.install_sd(tool, value)
-        return tool == self.tool and self._speed is not None
-
-    def _request_sd(self, pipeline, tool) -> None:
-        """Start the SD follow-up for `tool` once it has stayed the active tool for SD_SETTLE_S after
-        its full answer. Starting the child (a spawn: the model pickled, a second of imports on the
-        other core) at once held up the next tool change's first answer by 50-100 ms, and a CNC
-        running through tools would start and end one per change; a tool that stays is worth it."""
-        if not pipeline.sd_wanted(tool):
-            return
-        timer = threading.Timer(SD_SETTLE_S, self._start_sd, args=(pipeline, tool))
-        timer.daemon = True
-        with self._lock:
-            old, self._sd_timer = self._sd_timer, timer
-        if old is not None:
-            old.cancel()
-        timer.start()
-
-    def _start_sd(self, pipeline, tool) -> None:
-        with self._lock:
-            if self._closing or pipeline is not self.pipeline or tool != self.tool:
-                return  # superseded meanwhile
-        self._sd.request((pipeline.model, pipeline.settings, tool), pipeline.model, pipeline.settings, tool)
-
     def _yielded(self, pipeline, tool, job, speed) -> None:
         """The boundary of the active tool yielded to a new input: commit the change (its first answer
         is published), and finish that boundary first in the background, then its full answer."""
         self.abandoned += 1  # for now: a newer input came first (diagnostics 'abandoned')
-        self._accept(pipeline, tool, job, request_sd=False)
+        self._accept(pipeline, tool, job)
         self._speed = speed
         self._resume = (tool, speed)
         self._warm_first(tool)
 
-    def _accept(self, pipeline, tool, job, request_sd: bool = True) -> None:
-        """Commit a config/tool change only once it computed, so a bad one leaves the last good state.
-        request_sd: request the SD follow-up (_request_sd). Not on a first answer: a CNC that changes
-        tools every few hundred ms would start (and end) a child process, and its second of imports,
-        per change, taking the core the next first answer needs (median 0.6 s instead of 0.1 s); the
-        request comes with the tool's full answer instead."""
+    def _accept(self, pipeline, tool, job) -> None:
+        """Commit a config/tool change only once it computed, so a bad one leaves the last good state."""
         if "config" in job:
             self.model, self.model_file = job["config"][0], job["config"][1]
         if pipeline is not self.pipeline:  # new settings or model: warm the library again
@@ -223,5 +184,3 @@ class WorkerHost:
         with self._lock:
             self.pipeline, self.tool = pipeline, tool
             self._switching = False
-        if request_sd:
-            self._request_sd(pipeline, tool)

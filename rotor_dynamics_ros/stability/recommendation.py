@@ -27,7 +27,8 @@ class Recommendation:
     spindle_speed_rpm·(1 ± speed_band) and the parameter band; robust_best_speed_rpm maximizes it;
     limited_by says what set the recommendation ('plain', 'speed band' or 'parameter band').
     method: the boundary's solution ('zoa' or 'sd'); fragile: the limit here rests on a Floquet
-    multiplier that stays within about 0.002 of 1 over a wide depth range (sd only).
+    multiplier that stays within about 0.002 of 1 over a wide depth range (sd only); problem: why the
+    depths are NaN (the solution that should answer could not be computed), '' otherwise.
     recommended_depth_m = min(robust critical × safety_factor, flute_length): with speed_band 0 and no
     parameter band, robust equals plain and so does everything else.
     """
@@ -54,6 +55,7 @@ class Recommendation:
     limited_by: str = "plain"
     method: str = "zoa"
     fragile: bool = False
+    problem: str = ""  # why there is no depth (NaN) at this speed, '' when there is one
 
     @property
     def speed_rpm(self) -> float:
