@@ -55,6 +55,8 @@
     poll_interval_ms: 100            # [ms] polling period, and the streaming interval
     heartbeat_ms: 1000               # [ms] streaming heartbeat asked of the agent
     timeout_s: 5.0                   # [s] HTTP connect/read timeout
+    document_timeout_s: 15.0         # [s] deadline of a whole document (a stream part: after the heartbeat)
+    count: 1000                      # [-] at most this many observations per /sample, and <= the agent's bufferSize
     max_document_bytes: 4194304      # [bytes] larger documents or stream parts are refused
     model_file: ""                   # model YAML whose tools the tool numbers map to; "" = the shipped model
     speed_deadband_rpm: 1.0          # [rev/min] publish a speed only when it changed by more than this

@@ -97,6 +97,13 @@ class CncServer:
                                                ua.QualifiedName("actSpeed", vendor), ua.Variant(0.0, ua.VariantType.Double))
         n["v_tool"] = await vend.add_variable(ua.NodeId("/Channel/State/actTNumber", vendor),
                                               ua.QualifiedName("actTNumber", vendor), ua.Variant(0, ua.VariantType.UInt32))
+        # Nodes of DataType Number that take a value of any type (asyncua then trusts the write), for
+        # the tests of a server that sends what it should not: a Boolean, a ByteString, an array ...
+        for key, path in (("any_speed", "/Hostile/speed"), ("any_tool", "/Hostile/tool")):
+            n[key] = await vend.add_variable(ua.NodeId(path, vendor), ua.QualifiedName(path.rsplit("/", 1)[1], vendor),
+                                             ua.Variant(None, ua.VariantType.Null),
+                                             datatype=ua.NodeId(ua.ObjectIds.Number))
+        self.any_speed_id, self.any_tool_id = f"ns={vendor};s=/Hostile/speed", f"ns={vendor};s=/Hostile/tool"
         self.vendor_speed_id = f"ns={vendor};s=/Channel/Spindle/actSpeed"
         self.vendor_tool_id = f"ns={vendor};s=/Channel/State/actTNumber"
         self.cnc_index = cnc
@@ -141,6 +148,18 @@ class CncServer:
 
     def set_tool(self, number: int) -> None:
         self._call(self._write(("tool", "v_tool"), int(number), ua.VariantType.UInt32))
+
+    def set_any(self, key: str, value, vtype) -> None:
+        """Write `value` as a Variant of `vtype` (any type, an array too) to the node "any_speed" or
+        "any_tool" (node ids `any_speed_id`, `any_tool_id`). The value is cleared first by a Bad write
+        (the server then holds Null), since asyncua refuses a write of another type than the present
+        value's."""
+        async def write():
+            await self.nodes[key].write_value(ua.DataValue(ua.Variant(None, ua.VariantType.Null),
+                                                           StatusCode=ua.StatusCode(ua.StatusCodes.BadWaitingForInitialData)))
+            await self.nodes[key].write_value(ua.Variant(value, vtype))
+
+        self._call(write())
 
     def set_speed_bad(self) -> None:
         """ActSpeed with a Bad status (the controller cannot read it)."""

@@ -101,7 +101,7 @@ def test_unavailable_warns_and_publishes_nothing():
     level, message, _ = core.status()
     assert speeds == [12000.0] and level == WARN and message == "spindle speed UNAVAILABLE"
     core.on_speed("not a number")
-    assert core.status()[0] == WARN and "not a finite number" in core.status()[1] and speeds == [12000.0]
+    assert core.status()[:2] == (WARN, "spindle speed: not a decimal number: 'not a number'") and speeds == [12000.0]
     core.on_speed(13000)
     assert core.status()[:2] == (OK, "ok") and speeds == [12000.0, 13000.0]
 

@@ -115,9 +115,9 @@ def test_agent_restart_probes_again_and_follows_the_new_instance(agent, run):
 
 
 @pytest.mark.parametrize("mode", ["poll", "stream"])
-@pytest.mark.parametrize("gap_style", ["error", "document"])
-def test_sequence_gap_reads_current_again(mode, gap_style):
-    agent = TestAgent(buffer_size=16).start()
+@pytest.mark.parametrize("gap_style, version", [("error", "2.0"), ("error", "2.6"), ("document", "2.0")])
+def test_sequence_gap_reads_current_again(mode, gap_style, version):
+    agent = TestAgent(buffer_size=16, version=version).start()  # 2.6: the OutOfRange element
     agent.gap_style = gap_style  # cppagent: OUT_OF_RANGE; else a document whose firstSequence > from
     state = {"done": False}
 
@@ -134,6 +134,8 @@ def test_sequence_gap_reads_current_again(mode, gap_style):
         assert r.until(lambda: r.speeds == [11000.0])
         assert r.bridge.gaps == 1 and agent.requests["/current"] == 2 and agent.requests["/probe"] == 1
         assert r.logged("sequence gap")
+        if gap_style == "error":  # the agent's own text: cppagent's checkRange
+            assert r.logged("'from' must be greater than")
         r.bridge.stop()
     finally:
         agent.stop()

@@ -1,7 +1,8 @@
 """The bridge nodes with real rclpy on this process's own ROS domain (170-179): a subscriber with the
 node's QoS receives spindle_speed and tool_change from a real MTConnect agent and a real OPC UA server,
 /diagnostics turns WARN on UNAVAILABLE, a late subscriber gets the present state, and the console
-script exits 0 on SIGINT (2 on a bad parameter, naming it)."""
+script exits 0 on SIGINT (2 on a bad parameter, naming it); megabytes of agent text make neither a
+large /diagnostics message nor a growing log."""
 from __future__ import annotations
 
 import itertools
@@ -179,3 +180,42 @@ def test_console_script_publishes_and_exits_0_on_sigint(ros_context, agent):
         out, err = proc.communicate(timeout=20)
     assert proc.returncode == 0, err
     assert "Traceback" not in err
+
+
+def test_console_script_caps_megabytes_of_agent_text_in_diagnostics_and_log(ros_context, agent):
+    """A 1 MB tool asset id, a 3 MB speed value, then a 3 MB MTConnectError on every /current: each
+    /diagnostics message (serialized, as DDS carries it) and the bridge's whole log stay small (the
+    sizes themselves: bench/bench_bridges.py --hostile)."""
+    import tempfile
+
+    from rclpy.serialization import serialize_message
+
+    agent.set("tool_asset", "A" * 2 ** 20)
+    agent.set("s_speed", "x" * 3_000_000)
+    err = tempfile.TemporaryFile("w+")
+    proc = subprocess.Popen(_script("main_mtconnect", "--ros-args", "-p", f"agent_url:={agent.url}",
+                                    "-p", f"model_file:={DEFAULT_MODEL_PATH}", "-p", "reconnect_backoff_max_s:=1.0"),
+                            stdout=subprocess.DEVNULL, stderr=err, text=True, cwd="/")
+    p = Probe(ros_context)
+    p.node.create_subscription(DiagnosticArray, "/diagnostics", lambda m: p.diags.append(m), DIAGNOSTICS_QOS)
+
+    def status(text):
+        return any(text in st.message for m in p.diags for st in m.status)
+
+    try:
+        assert p.spin_until(lambda: status("not a decimal number") and status("is no library tool id"), 60.0)
+        agent.always["/current"] = (500, agent.error_xml("INTERNAL_ERROR", "E" * 3_000_000))
+        agent.restart()  # the bridge re-probes and meets the error on every /current
+        assert p.spin_until(lambda: status("agent error: INTERNAL_ERROR: EEE"), 30.0)
+        p.spin_until(lambda: False, 3.0)  # a few more 1 Hz statuses and retries
+        assert agent.requests["/current"] >= 3 and proc.poll() is None
+    finally:
+        p.close()
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=20)
+    largest = max(len(serialize_message(m)) for m in p.diags)
+    err.seek(0)
+    log = err.read()
+    assert proc.returncode == 0 and "Traceback" not in log
+    assert largest < 8192, largest  # 3-6 MB before: the raw texts were in every status
+    assert len(log) < 16384, len(log)

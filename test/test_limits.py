@@ -37,7 +37,14 @@ def test_every_limit_parameter_is_declared_with_the_limit_as_default():
     pytest.importorskip("rclpy")
     from rotor_dynamics_ros.ros.guard import LIMIT_PARAMETERS
 
+    from rotor_dynamics_ros.bridges.parameters import PARAMETERS as BRIDGE_PARAMETERS
+
     params = {limit.parameter: limit for limit in LIMITS.values() if limit.parameter}
+    # a bridge's limit is a parameter of that bridge (bridges/parameters.py, docs/bridges.md), not of the node
+    bridges = {name: table[name][0] for table in BRIDGE_PARAMETERS.values() for name in table if name in params}
+    for name, default in bridges.items():
+        assert default == params.pop(name).value, name
+        assert re.search(rf"^\| `{name}` \| ", (DOCS / "bridges.md").read_text(encoding="utf-8"), re.M), name
     assert set(params) == set(LIMIT_PARAMETERS)
     for name, (default, _, _) in LIMIT_PARAMETERS.items():
         value = params[name].value

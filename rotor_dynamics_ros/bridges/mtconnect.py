@@ -14,10 +14,13 @@ so every element is matched on its local name only.
 from __future__ import annotations
 
 import dataclasses
+import re
 import xml.etree.ElementTree as ET
 
 import defusedxml
 import defusedxml.ElementTree as DET
+
+from ..numerics.limits import cap_text
 
 DEFAULT_MAX_DOCUMENT_BYTES = 4 * 1024 * 1024
 SPEED_TYPES = ("ROTARY_VELOCITY", "SPINDLE_SPEED")  # SPINDLE_SPEED: deprecated since 1.2, still served
@@ -30,13 +33,31 @@ class MTConnectDocumentError(ValueError):
     """A document that cannot be used: malformed, refused (entities), too large, or of the wrong kind."""
 
 
-class MTConnectAgentError(MTConnectDocumentError):
-    """An MTConnectError document from the agent; `codes`: its errorCode values (e.g. OUT_OF_RANGE);
-    `header`: its Header (or None)."""
+@dataclasses.dataclass(frozen=True)
+class AgentError:
+    """One error of an MTConnectError document: `code` (errorCode, e.g. OUT_OF_RANGE), `message` (the
+    agent's text, capped), `parameter` (the query parameter it names: QueryParameter@name in 2.6+, or
+    the quoted word that starts cppagent's text, "'from' must be greater than 17"; "" if none) and
+    `maximum` (QueryParameter/Maximum, or the N of "must be less than N" minus one; None if none)."""
 
-    def __init__(self, message: str, codes: tuple, header=None):
-        super().__init__(message)
-        self.codes, self.header = codes, header
+    code: str
+    message: str
+    parameter: str = ""
+    maximum: int | None = None
+
+
+class MTConnectAgentError(MTConnectDocumentError):
+    """An MTConnectError document from the agent; `errors`: its AgentError entries; `codes`: their
+    errorCode values (e.g. OUT_OF_RANGE); `header`: its Header (or None)."""
+
+    def __init__(self, message: str, errors: tuple, header=None):
+        super().__init__(cap_text(message))
+        self.errors, self.header = tuple(errors), header
+        self.codes = tuple(e.code for e in self.errors)
+
+    def names(self, code: str, parameter: str) -> bool:
+        """True when one of the errors has this code and names this query parameter."""
+        return any(e.code == code and e.parameter == parameter for e in self.errors)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -159,17 +180,61 @@ def _header(root: ET.Element, what: str, streams: bool) -> Header:
                   buffer_size=_int(a, "bufferSize", what), version=a.get("version", ""))
 
 
+# MTConnect 2.6+ writes one element per error (cppagent's rest_sink/error.cpp), each with an errorCode
+# attribute and an ErrorMessage child; 1.x to 2.5 an <Error errorCode="...">text</Error> (inside
+# <Errors> from 1.1 on). The element name gives the code when an agent leaves the attribute out.
+ERROR_ELEMENTS = {"AssetNotFound": "ASSET_NOT_FOUND", "InternalError": "INTERNAL_ERROR",
+                  "InvalidRequest": "INVALID_REQUEST", "InvalidURI": "INVALID_URI",
+                  "InvalidXPath": "INVALID_XPATH", "NoDevice": "NO_DEVICE", "OutOfRange": "OUT_OF_RANGE",
+                  "QueryError": "QUERY_ERROR", "TooMany": "TOO_MANY", "Unauthorized": "UNAUTHORIZED",
+                  "Unsupported": "UNSUPPORTED", "InvalidParameterValue": "INVALID_PARAMETER_VALUE",
+                  "InvalidQueryParameter": "INVALID_QUERY_PARAMETER", "Error": ""}
+_QUOTED_PARAMETER = re.compile(r"^'(\w+)'")
+_LESS_THAN = re.compile(r"must be less than (or equal to )?(\d+)")
+_MAX_ERRORS = 16  # entries read from one document (an agent sends one; the text is capped anyway)
+
+
+def _child_text(elem: ET.Element, name: str) -> str | None:
+    child = next((c for c in elem if _local(c.tag) == name), None)
+    return None if child is None else (child.text or "").strip()
+
+
+def _agent_error(elem: ET.Element) -> AgentError:
+    name = _local(elem.tag)
+    code = cap_text(elem.get("errorCode") or ERROR_ELEMENTS.get(name) or name, 64)
+    message = _child_text(elem, "ErrorMessage")
+    if message is None:
+        message = (elem.text or "").strip()
+    message = cap_text(message)
+    parameter, maximum = "", None
+    query = next((c for c in elem if _local(c.tag) == "QueryParameter"), None)
+    if query is not None:
+        parameter = cap_text(query.get("name", ""), 64)
+        text = _child_text(query, "Maximum")
+        if text is not None and text.isdigit() and len(text) < 20:
+            maximum = int(text)
+    if not parameter and (m := _QUOTED_PARAMETER.match(message)):
+        parameter = m[1]
+    if maximum is None and (m := _LESS_THAN.search(message)) and len(m[2]) < 20:
+        maximum = int(m[2]) - (0 if m[1] else 1)
+    return AgentError(code=code, message=message, parameter=parameter, maximum=maximum)
+
+
 def _raise_if_error(root: ET.Element, what: str) -> None:
+    """MTConnectAgentError for an MTConnectError document, of any schema version: the errors are the
+    elements under <Errors> (or the root, 1.0) that carry an errorCode or are named after one."""
     if _local(root.tag) != "MTConnectError":
         return
-    errors = [e for e in root.iter() if _local(e.tag) == "Error"]
-    codes = tuple(e.get("errorCode", "") for e in errors)
-    text = "; ".join(f"{e.get('errorCode', '?')}: {(e.text or '').strip()}" for e in errors) or "no Error element"
+    containers = [root] + [e for e in root if _local(e.tag) == "Errors"]
+    errors = [_agent_error(e) for c in containers for e in c
+              if _local(e.tag) not in ("Header", "Errors") and (e.get("errorCode") is not None
+                                                               or _local(e.tag) in ERROR_ELEMENTS)][:_MAX_ERRORS]
+    text = "; ".join(f"{e.code or '?'}: {e.message}" for e in errors) or "an MTConnectError without errors"
     try:
         header = _header(root, what, streams=False)
     except MTConnectDocumentError:
         header = None
-    raise MTConnectAgentError(f"{what}: agent error: {text}", codes, header)
+    raise MTConnectAgentError(f"{what}: agent error: {text}", tuple(errors), header)
 
 
 def parse_devices(data: bytes, max_bytes: int = DEFAULT_MAX_DOCUMENT_BYTES, what: str = "/probe") -> Devices:

@@ -29,7 +29,7 @@ import urllib.parse
 import uuid
 
 from ..numerics.files import InputFileError, check_regular_file, read_regular_file
-from ..numerics.limits import CERTIFICATE_FILE_MAX_BYTES
+from ..numerics.limits import CERTIFICATE_FILE_MAX_BYTES, cap_text
 from .common import Backoff, BridgeCore
 
 CNC_NAMESPACE_URI = "http://opcfoundation.org/UA/CNC"
@@ -190,9 +190,9 @@ class OpcUaBridge:
                 raise
             except Exception as exc:  # noqa: BLE001 - every failure is reported, then retried
                 reason = str(exc) if isinstance(exc, ValueError) else f"{type(exc).__name__}: {exc}"
-                self.last_error = reason
+                self.last_error = cap_text(reason)
                 self.core.on_connection_error(f"{self.s.endpoint}: {reason}")
-                self._log("error", f"OPC UA: {reason}")
+                self._log("error", cap_text(f"OPC UA: {reason}"))
             await asyncio.sleep(backoff.next())
 
     async def _client(self):
@@ -258,7 +258,8 @@ class OpcUaBridge:
         finally:
             client.connection_lost_callback = None
             try:
-                await asyncio.wait_for(client.disconnect(), timeout=1.0)
+                # stop(): a short goodbye, so a server that stopped answering cannot hold SIGINT
+                await asyncio.wait_for(client.disconnect(), timeout=0.2 if self._stopping else 1.0)
             except BaseException:  # noqa: BLE001 - the server may be gone; never mask the cause
                 client.disconnect_socket()
 
@@ -320,20 +321,52 @@ def _describe_connect_error(exc: Exception) -> str:
     return f"cannot connect: {text}"
 
 
+# The Variant types a reading may have (OPC UA Part 6, 5.1.2). Speed: the numeric ones (OPC 40502's
+# ActSpeed is a Double); tool: the integer ones (ToolId is a UInt32), an integral Float/Double, or a
+# String (an integer-valued one such as "12" or "T12" is a tool number, any other a tool asset id).
+# Everything else (Boolean, ByteString, DateTime, LocalizedText, ..., and arrays of any type) is
+# refused with a WARN naming the type and the node id: float(True) would be a speed of 1 rev/min.
+INTEGER_TYPES = ("SByte", "Byte", "Int16", "UInt16", "Int32", "UInt32", "Int64", "UInt64")
+SPEED_TYPES = INTEGER_TYPES + ("Float", "Double")
+TOOL_TYPES = SPEED_TYPES + ("String",)
+
+
+def variant_type_problem(variant, allowed: tuple, field: str, node_id: str) -> str:
+    """Why a Variant is no reading for `field` ("" when it is one of `allowed` and not an array)."""
+    vtype = getattr(getattr(variant, "VariantType", None), "name", type(getattr(variant, "Value", None)).__name__)
+    if getattr(variant, "is_array", False) or isinstance(getattr(variant, "Value", None), (list, tuple)):
+        return f"{field} {node_id}: an array of {vtype} is not a reading (expected one {'/'.join(allowed[-3:])})"
+    if vtype not in allowed:
+        what = "a speed" if field == "speed_node_id" else "the tool"
+        return f"{field} {node_id}: a {vtype} is not a reading of {what} (accepted: {', '.join(allowed)})"
+    return ""
+
+
 class _Handler:
-    """asyncua subscription callbacks (run on the bridge's loop) -> BridgeCore."""
+    """asyncua subscription callbacks (run on the bridge's loop) -> BridgeCore, after the Variant type
+    check above (the value rules, e.g. the speed limits, are BridgeCore's)."""
 
     def __init__(self, core: BridgeCore, speed_id, tool_id, lost: asyncio.Event):
         self.core, self.speed_id, self.tool_id, self.lost = core, speed_id, tool_id, lost
+        self._names = {speed_id: speed_id.to_string(), tool_id: tool_id.to_string() if tool_id is not None else ""}
 
     def datachange_notification(self, node, val, data) -> None:
         dv = data.monitored_item.Value
         good = dv is None or dv.StatusCode is None or dv.StatusCode.is_good()
+        variant = getattr(dv, "Value", None)
         if node.nodeid == self.speed_id:
-            self.core.on_speed(val, unavailable=not good or val is None)
+            where = f"speed_node_id {self._names[self.speed_id]}"
+            if not good or val is None:
+                self.core.on_speed(None, unavailable=True)
+            elif problem := variant_type_problem(variant, SPEED_TYPES, "speed_node_id", self._names[self.speed_id]):
+                self.core.refuse("speed", problem)
+            else:
+                self.core.on_speed(val, where=where)
         elif node.nodeid == self.tool_id:
             if not good or val is None:
                 self.core.on_tool(unavailable=True)
+            elif problem := variant_type_problem(variant, TOOL_TYPES, "tool_node_id", self._names[self.tool_id]):
+                self.core.refuse("tool", problem)
             elif isinstance(val, str) and not val.strip().lstrip("Tt").isdigit():
                 self.core.on_tool(asset_id=val)  # a tool identifier rather than a number
             else:

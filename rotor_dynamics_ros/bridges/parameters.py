@@ -6,6 +6,8 @@ step with the nodes. Parameters are read once at start-up (read-only).
 """
 from __future__ import annotations
 
+from ..numerics.limits import AGENT_DOCUMENT_MAX_S
+
 COMMON_PARAMETERS = {
     "model_file": ("", "Model YAML whose tools the controller tool numbers map to; empty = the shipped model"),
     "speed_deadband_rpm": (1.0, "publish a speed only when it changed by more than this [rev/min]"),
@@ -24,6 +26,9 @@ MTCONNECT_PARAMETERS = {
     "poll_interval_ms": (100, "polling period, and the streaming interval [ms]"),
     "heartbeat_ms": (1000, "streaming heartbeat asked of the agent [ms]"),
     "timeout_s": (5.0, "HTTP connect/read timeout [s]"),
+    "document_timeout_s": (AGENT_DOCUMENT_MAX_S, "deadline of one whole document, and of a stream part after "
+                                                 "the heartbeat [s]; past it: ERROR, retried with back-off"),
+    "count": (1000, "at most this many observations per /sample, and at most the agent's bufferSize"),
     "max_document_bytes": (4 * 1024 * 1024, "refuse larger documents or stream parts [bytes]"),
 }
 OPCUA_PARAMETERS = {

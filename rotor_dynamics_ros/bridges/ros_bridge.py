@@ -24,6 +24,7 @@ from rotor_dynamics_msgs.msg import ToolChange
 from std_msgs.msg import Float64
 
 from ..model import DEFAULT_MODEL_PATH, load_model
+from ..numerics.limits import cap_text
 from ..ros.node import DIAGNOSTICS_QOS, SPEED_QOS, TOOL_QOS
 from .common import BridgeCore, BridgeSettings
 from .mtconnect_http import AgentSettings, MTConnectBridge
@@ -53,14 +54,23 @@ class _BridgeNode(Node):
         self.pub_tool = self.create_publisher(ToolChange, "tool_change", TOOL_QOS,
                                               event_callbacks=PublisherEventCallbacks(matched=self._on_matched))
         self.pub_diag = self.create_publisher(DiagnosticArray, "/diagnostics", DIAGNOSTICS_QOS)
-        self.core = BridgeCore(settings, self.model.tools, self._publish_speed, self._publish_tool)
+        self.core = BridgeCore(settings, self.model.tools, self._publish_speed, self._publish_tool, log=self._log)
         self.client = self._make_client(self.core)
         self.create_timer(1.0, self.publish_diagnostics)
         self.create_timer(0.1, self._resend_if_due)
         self.client.start()
 
     def _log(self, level: str, text: str) -> None:
-        {"info": self.get_logger().info, "warn": self.get_logger().warning}.get(level, self.get_logger().error)(text)
+        # The clients cap what they log; capped again here, the one way to the log (outside text).
+        # One call line per severity: rclpy refuses a second severity from the same call site
+        # ("Logger severity cannot be changed between calls"), which ended the client's thread.
+        logger, text = self.get_logger(), cap_text(text)
+        if level == "info":
+            logger.info(text)
+        elif level == "warn":
+            logger.warning(text)
+        else:
+            logger.error(text)
 
     # ------------------------------------------------------------------ outputs (client threads)
     def _publish_speed(self, rpm: float) -> None:
@@ -90,8 +100,8 @@ class _BridgeNode(Node):
         level, message, values = self.core.status()
         values = {**values, **self._client_values()}
         return DiagnosticStatus(level=bytes([level]), name=f"{self.get_name()}: {self.kind}",
-                                hardware_id=self._hardware_id(), message=message,
-                                values=[KeyValue(key=k, value=str(v)) for k, v in values.items()])
+                                hardware_id=cap_text(self._hardware_id()), message=message,
+                                values=[KeyValue(key=k, value=cap_text(v)) for k, v in values.items()])
 
     def publish_diagnostics(self) -> None:
         if not self.context.ok():
@@ -129,7 +139,8 @@ class MtconnectBridgeNode(_BridgeNode):
                 "tool_asset_data_item": items.tool_asset.id if items and items.tool_asset else "",
                 "mode": c.mode_in_use, "instance_id": "" if c.instance_id is None else c.instance_id,
                 "next_sequence": "" if c.next_sequence is None else c.next_sequence,
-                "documents": c.documents, "restarts": c.restarts, "gaps": c.gaps, "probes": c.probes}
+                "documents": c.documents, "restarts": c.restarts, "restarts_last_minute": c.restarts_last_minute(),
+                "gaps": c.gaps, "probes": c.probes, "count": c.count}
 
 
 class OpcuaBridgeNode(_BridgeNode):

@@ -20,7 +20,8 @@ __all__ = ["LIMITS", "Limit", "cap_text", "one_line", "ERROR_TEXT_MAX_CHARS", "M
            "MAX_FRF_EVALUATIONS", "MAX_LOBE_GRID", "MAX_LOBE_POINTS", "ASSEMBLY_CACHE_MAX_BYTES",
            "COMPUTE_BUDGET_S", "RECORD_TOTAL_MAX_MB", "CONFIG_COMPRESS_BYTES", "TOOL_LIBRARY_MAX_BYTES",
            "TOOL_LIBRARY_MAX_TOOLS", "BOUNDARY_STORE_MAX_MB", "BOUNDARY_FILE_MAX_BYTES",
-           "CERTIFICATE_FILE_MAX_BYTES"]
+           "CERTIFICATE_FILE_MAX_BYTES", "TOOL_NUMBER_MAX", "AGENT_DOCUMENT_MAX_S", "AGENT_RESTARTS_PER_MINUTE",
+           "BRIDGE_LOG_INTERVAL_S"]
 
 
 @dataclass(frozen=True)
@@ -151,6 +152,32 @@ CERTIFICATE_FILE_MAX_BYTES = _limit(
     "the OPC UA bridge's certificate, private key and server certificate files: an X.509 certificate "
     "or key is a few kB (PEM or DER); each file is checked to be a regular file under this size before "
     "it or asyncua reads it, so a FIFO or /dev/zero as a parameter cannot block the bridge's thread")
+
+# ---- CNC bridges (what a controller or an MTConnect agent sends) ---------------------------------
+TOOL_NUMBER_MAX = _limit(
+    "TOOL_NUMBER_MAX", 2 ** 32 - 1, "(UInt32 maximum)",
+    "the largest controller tool number: OPC 40502 gives the active tool as a UInt32 (CncChannelType.ToolId), "
+    "the widest any standard defines; a larger number in a tool library, a model or from a controller "
+    "is an error, not a tool (T9223372036854775808 was imported as a tool)")
+AGENT_DOCUMENT_MAX_S = _limit(
+    "AGENT_DOCUMENT_MAX_S", 15.0, "s",
+    "the MTConnect bridge's deadline for one whole document (connect, headers, body) and for each part of "
+    "a stream after the heartbeat: a 4 MiB document (max_document_bytes) needs 2.2 Mbit/s, the cppagent "
+    "demo's 59 kB probe arrives in milliseconds on a LAN. The per-read timeout alone let a /probe that "
+    "dripped a byte every 2 s hold the bridge in 'connecting' for ever; past the deadline it is an ERROR, "
+    "retried with back-off", "document_timeout_s")
+AGENT_RESTARTS_PER_MINUTE = _limit(
+    "AGENT_RESTARTS_PER_MINUTE", 3, "restarts",
+    "more MTConnect agent restarts (a new instanceId) than this within 60 s, or in a row without one "
+    "usable /sample, are a WARN on /diagnostics (a crashing agent, or one whose instanceId changes in "
+    "every answer: 103 probes in 10 s and an INFO line each, ~100 MB of log a day); the re-probes back off "
+    "as reconnects do")
+BRIDGE_LOG_INTERVAL_S = _limit(
+    "BRIDGE_LOG_INTERVAL_S", 60.0, "s",
+    "a bridge logs a repeated problem (a refused reading, a sequence gap, agent restarts) when it appears "
+    "and then at most once per this interval, with the count since: a server that sends a wrong type at "
+    "20 Hz, or an agent in a gap loop, must not fill the log (a WARN line per gap at 500 requests a "
+    "second)")
 
 # ---- FRF files -------------------------------------------------------------------------------------
 FRF_MAX_POINTS = _limit(
