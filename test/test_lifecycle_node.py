@@ -196,6 +196,61 @@ def test_lifecycle_executable_configures_activates_and_exits_0(ros_context, tmp_
     assert "Traceback" not in err
 
 
+def _boundaries() -> list:
+    """The boundary files in this test's store ($ROS_HOME, fresh per test: conftest.py)."""
+    from pathlib import Path
+
+    return sorted((Path(os.environ["ROS_HOME"]) / "rotor_dynamics" / "boundaries").glob("*.npz"))
+
+
+@pytest.mark.parametrize("how", ["SIGINT", "SIGTERM", "cleanup", "shutdown"])
+def test_a_cold_configure_ends_on_a_signal_or_a_cleanup_request(ros_context, tmp_path, how):
+    """configure computes the initial tool's boundary inside the ~/change_state callback (seconds
+    from cold, at the default settings); a signal or a cleanup/shutdown request meanwhile ends it
+    (configure answers success=false, nothing is stored), instead of waiting for the boundary. The
+    exit times are measured by bench/bench_bridges.py --hostile."""
+    proc = subprocess.Popen([sys.executable, "-c", "import sys; from rotor_dynamics_ros.cli.node import main_lifecycle; "
+                             "sys.exit(main_lifecycle())", "--ros-args", "-p", f"record_directory:={tmp_path}"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    c = Client(ros_context)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(c.node)
+
+    def spin_until(cond, timeout=60.0):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            ex.spin_once(timeout_sec=0.05)
+            if cond():
+                return True
+        return cond()
+
+    try:
+        assert _state(spin_until, c) == State.PRIMARY_STATE_UNCONFIGURED and _boundaries() == []
+        configure = c.change.call_async(ChangeState.Request(transition=Transition(id=Transition.TRANSITION_CONFIGURE)))
+        spin_until(lambda: False, 1.0)  # the node is computing the boundary now (3-6 s from cold)
+        assert not configure.done()
+        if how in ("SIGINT", "SIGTERM"):
+            proc.send_signal(getattr(signal, how))
+        else:
+            label = Transition(label=how)  # as `ros2 lifecycle set /rotor_dynamics_node cleanup` sends it
+            ending = c.change.call_async(ChangeState.Request(transition=label))
+            assert spin_until(lambda: configure.done() and ending.done())
+            assert configure.result().success is False and ending.result().success is True
+            expected = State.PRIMARY_STATE_UNCONFIGURED if how == "cleanup" else State.PRIMARY_STATE_FINALIZED
+            assert _state(spin_until, c) == expected
+            proc.send_signal(signal.SIGINT)
+        out, err = proc.communicate(timeout=30)
+    finally:
+        ex.shutdown()
+        c.node.destroy_node()
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
+    assert proc.returncode == 0, err
+    assert "configure stopped" in err and "]: configured:" not in err and "Traceback" not in err, err
+    assert _boundaries() == []  # the boundary was not computed to its end
+
+
 def test_paused_inbox_keeps_the_latest_inputs_until_resumed():
     inbox = LatestInbox(paused=True)
     inbox.put("speed", 1.0)

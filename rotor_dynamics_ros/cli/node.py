@@ -92,8 +92,16 @@ def run(argv, exe: str, usage: str, make_node, *, dds_profile: bool = True, read
         print(f"{exe}: error: unrecognized arguments: {' '.join(user_args)}", file=sys.stderr)
         return 2
     stop = threading.Event()
+    made = []  # the node, once built: a signal also interrupts what it computes on this thread
+
+    def on_signal(*_):
+        stop.set()
+        interrupt = getattr(made[0], "interrupt", None) if made else None
+        if interrupt is not None:  # the managed node's configure runs inside spin_once (lifecycle_node.py)
+            interrupt()
+
     for sig in (signal.SIGINT, signal.SIGTERM):  # first: a signal during the imports must end us cleanly too
-        signal.signal(sig, lambda *_: stop.set())
+        signal.signal(sig, on_signal)
     import rclpy
     import rclpy.exceptions
     import rclpy.executors
@@ -106,6 +114,7 @@ def run(argv, exe: str, usage: str, make_node, *, dds_profile: bool = True, read
     node = None
     try:
         node = make_node()
+        made.append(node)
         executor = rclpy.executors.SingleThreadedExecutor()
         executor.add_node(node)
         if profile:

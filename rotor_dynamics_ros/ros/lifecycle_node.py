@@ -7,7 +7,11 @@ docs/node.md, "Managed node"). Same parameters, topics, QoS, services and comput
   stability boundary (the precomputation; a failure is a FAILURE with the reason in the log, the node
   stays unconfigured), create the topics and services, open the recorder, start the worker, which
   keeps precomputing the other library tools while inactive. Inputs are taken (and recorded) from
-  now on, latest-wins, but not acted on;
+  now on, latest-wins, but not acted on. The precomputation runs on the executor thread, inside the
+  ~/change_state callback, so it polls a stop check between FRFs (the plain node's computations poll
+  the same, `_should_abandon`, through Pipeline.should_stop): SIGINT/SIGTERM (`interrupt()`, called by
+  the executable's signal handler) or a cleanup or shutdown request that arrives meanwhile ends it
+  within an FRF; configure then answers success=false and the node stays unconfigured;
 - activate: start publishing: the pending inputs are computed and the present state (lobes, and the
   recommendation and FRF once a speed is known) is published;
 - deactivate: stop publishing; the caches (spindle receptances, boundaries) are kept;
@@ -20,11 +24,19 @@ from __future__ import annotations
 import functools
 
 from diagnostic_msgs.msg import KeyValue
+from lifecycle_msgs.msg import Transition
+from lifecycle_msgs.srv import ChangeState
 from rclpy._rclpy_pybind11 import RCLError
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 
+from ..pipeline import BoundaryInterrupted
+from ..pipeline.work import Cancelled
 from .inbox import LatestInbox
 from .node import RotorDynamicsNode
+
+# ~/change_state requests that end a configure in progress (by id, or by label as `ros2 lifecycle set` sends)
+_ENDING = {Transition.TRANSITION_CLEANUP: "cleanup", Transition.TRANSITION_UNCONFIGURED_SHUTDOWN: "shutdown",
+           Transition.TRANSITION_INACTIVE_SHUTDOWN: "shutdown", Transition.TRANSITION_ACTIVE_SHUTDOWN: "shutdown"}
 
 
 class RotorDynamicsLifecycleNode(RotorDynamicsNode, LifecycleNode):
@@ -38,6 +50,8 @@ class RotorDynamicsLifecycleNode(RotorDynamicsNode, LifecycleNode):
         self._lifecycle = "unconfigured"
         self._recorder = None
         self._created = None  # the entities configure created: (publishers, subscriptions, services, timers)
+        self._interrupted = False  # SIGINT/SIGTERM came (interrupt()): a configure in progress ends
+        self._ending = []  # (request, header, kind) of cleanup/shutdown requests taken during a configure
         # MRO: RotorDynamicsNode.__init__ -> LifecycleNode.__init__ (Node + the lifecycle services); the
         # node's own __init__ would also configure and start, which here the transitions do.
         LifecycleNode.__init__(self, node_name, **kwargs)
@@ -46,12 +60,35 @@ class RotorDynamicsLifecycleNode(RotorDynamicsNode, LifecycleNode):
             self._service_change_state.callback = _refusing_invalid(self._service_change_state.callback)
 
     # ------------------------------------------------------------------------------ transitions
+    def interrupt(self) -> None:
+        """From a signal handler (cli/node.py's run, on SIGINT/SIGTERM): a configure in progress stops
+        at its next check, and so does the worker's computation. Takes no lock (the handler may run
+        while this thread holds one)."""
+        self._interrupted = True
+        self._closing = True  # what close() sets: Pipeline.should_stop (_should_abandon) sees it
+
+    def _configure_stopped(self) -> bool:
+        """The precomputation's stop check: interrupted, closing, or a cleanup/shutdown request waits."""
+        return self._interrupted or self._closing or self._take_ending_requests()
+
     def on_configure(self, state) -> TransitionCallbackReturn:
         before = self._entities()
         try:
+            if self._interrupted:
+                raise Cancelled("interrupted")
             self._configure()
-            self.pipeline.boundary(self.tool)  # checks the settings against the tool, fills the cache
+            # checks the settings against the tool, fills the cache; stops when _configure_stopped()
+            self.pipeline.boundary(self.tool, should_stop=self._configure_stopped)
+            if self._configure_stopped():
+                raise Cancelled("stopped")
             self._start()
+        except (Cancelled, BoundaryInterrupted):
+            why = ", ".join(sorted({kind for _, _, kind in self._ending})) or "SIGINT/SIGTERM"
+            self.get_logger().warning(f"configure stopped ({why} requested): unconfigured")
+            self._created = self._since(before)
+            self._teardown()
+            self._answer_ending_requests()
+            return TransitionCallbackReturn.FAILURE
         except Exception as exc:  # ModelError, a bad setting, a tool that cannot take the radial depth
             self.get_logger().error(f"configure failed: {type(exc).__name__}: {exc}")
             self._created = self._since(before)
@@ -94,6 +131,48 @@ class RotorDynamicsLifecycleNode(RotorDynamicsNode, LifecycleNode):
     def on_error(self, state) -> TransitionCallbackReturn:
         self._teardown()
         return TransitionCallbackReturn.SUCCESS
+
+    def _take_ending_requests(self) -> bool:
+        """Take the ~/change_state requests waiting while configure runs (the executor cannot: it is
+        inside this callback): a cleanup or shutdown is kept, to end the configure and be answered
+        after it; any other transition is invalid while configuring and answered success=false now."""
+        srv = getattr(self, "_service_change_state", None)
+        while srv is not None:
+            with srv.handle:
+                request, header = srv.handle.service_take_request(srv.srv_type.Request) or (None, None)
+            if request is None:
+                break
+            t = request.transition
+            kind = _ENDING.get(t.id) if not t.label else {"cleanup": "cleanup", "shutdown": "shutdown"}.get(t.label)
+            if kind is None:
+                srv.send_response(ChangeState.Response(success=False), header)
+            else:
+                self._ending.append((request, header, kind))
+        return bool(self._ending)
+
+    def _answer_ending_requests(self) -> None:
+        """After a configure stopped by cleanup/shutdown requests (the node is unconfigured again): a
+        cleanup answers success (unconfigured is where it leads); a shutdown is carried out, from a
+        timer, once this transition has ended."""
+        ending, self._ending = self._ending, []
+        if not ending:
+            return
+        srv = self._service_change_state
+        for _, header, kind in ending:
+            if kind == "cleanup":
+                srv.send_response(ChangeState.Response(success=True), header)
+        shutdowns = [header for _, header, kind in ending if kind == "shutdown"]
+        if shutdowns:
+            def shut_down():
+                self.destroy_timer(timer)
+                try:
+                    ok = self.trigger_shutdown() == TransitionCallbackReturn.SUCCESS
+                except RCLError:
+                    ok = False
+                for header in shutdowns:
+                    srv.send_response(ChangeState.Response(success=ok), header)
+
+            timer = self.create_timer(0.0, shut_down)
 
     # ------------------------------------------------------------------------------ gating
     def _publish(self, pub, msg) -> None:
