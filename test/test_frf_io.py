@@ -115,6 +115,23 @@ def test_uff_without_frf_data_is_an_error(tmp_path):
         read_frf(q)
 
 
+@pytest.mark.parametrize("first", [True, False])
+def test_a_truncated_uff_dataset_is_named_as_itself(tmp_path, first):
+    """A dataset cut short (a file copied while it was written) is reported as that dataset, by the
+    count its header announces (num_pts); pyuff reads the values that are there, so the first one cut
+    short used to be blamed on the second ("frequency axis differs from the first FRF's")."""
+    H = reference_H()
+    p = tmp_path / "tap.uff"
+    write_uff(p, [(1, 1, 8, H[:, 0, 0]), (2, 2, 8, H[:, 1, 1])])
+    lines = p.read_text().split("\n")
+    ends = [i for i, line in enumerate(lines) if line.strip() == "-1"]  # each dataset: -1 ... -1
+    end = ends[1] if first else ends[3]
+    p.write_text("\n".join(lines[:end - 20] + lines[end:]))  # 20 of its data lines gone
+    with pytest.raises(FrfFileError, match=rf"dataset 58 #{1 if first else 2}: truncated: its header announces "
+                                           rf"num_pts {F.size} values, the file holds \d+"):
+        read_frf(p)
+
+
 def test_uff_missing_direct_term_is_an_error(tmp_path):
     H = reference_H()
     p = tmp_path / "x_only.uff"

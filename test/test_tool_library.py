@@ -260,6 +260,28 @@ def test_cli_import_keeps_the_model_file_and_replaces_by_id(tmp_path, capsys):
     assert m.tool_ids == ("T1", "T2") and m.tool("T1").number == 1 and m.tool("T1").flutes == 4
 
 
+def test_a_library_cannot_put_a_nul_on_the_terminal_or_a_number_above_the_uint32_range(tmp_path, capfd):
+    """The import warning names an entry by its description and number as the library has them: a
+    NUL (or any control character) is shown escaped, not written raw to stderr; a controller tool
+    number above TOOL_NUMBER_MAX (2^32 - 1, OPC 40502's UInt32 ToolId) is refused, not imported."""
+    lib = json.loads(open(LIBRARY, encoding="utf-8").read())
+    good = lib["data"][0]
+    entries = [dict(good, **{"post-process": {"number": "\x00\x1b[2J"}}),
+               dict(good, guid="g-1", **{"post-process": {"number": 2 ** 63}}),
+               dict(good, guid="g-2", **{"post-process": {"number": 2 ** 32 - 1}})]
+    (tmp_path / "lib.json").write_text(json.dumps({"data": entries}), encoding="utf-8")
+    assert cli(["tools", "import", str(tmp_path / "lib.json"), "--model", DEFAULT_MODEL_PATH,
+                "--out", str(tmp_path / "m.yaml")]) == 0
+    err = capfd.readouterr().err
+    assert "\x00" not in err and "\x1b" not in err and "(number '\\x00\\x1b[2J', data[0])" in err, err
+    assert f"(number {2 ** 63}, data[1]): skipped, data[1].post-process.number: must be an integer in " \
+           f"[1, 4294967295] (TOOL_NUMBER_MAX; 0 = none)" in err
+    assert [t.number for t in load_model(tmp_path / "m.yaml").tools if t.number] == [2 ** 32 - 1]
+    text = open(DEFAULT_MODEL_PATH, encoding="utf-8").read().replace("  - id: T2", "  - id: T2\n    number: 4294967296", 1)
+    with pytest.raises(ModelError, match=r"number: must be an integer in \[1, 4294967295\]"):
+        parse_model(text)
+
+
 def test_cli_list_and_bad_arguments(tmp_path, capsys):
     out = tmp_path / "machine.yaml"
     assert cli(["tools", "import", LIBRARY, "--model", DEFAULT_MODEL_PATH, "--out", str(out)]) == 0

@@ -344,6 +344,11 @@ def _read_uff(path, max_points: int = FRF_MAX_POINTS) -> MeasuredFrf:
         if f.size > max_points:
             raise FrfFileError(f"{where}: {f.size} frequencies; at most {max_points} (numerics/limits.py)")
         data = np.asarray(s["data"])
+        announced = s.get("num_pts")
+        if announced is not None and (data.size != int(announced) or f.size != int(announced)):
+            # pyuff reads what is there: a dataset cut short would otherwise be blamed on the next one
+            raise FrfFileError(f"{where}: truncated: its header announces num_pts {int(announced)} values, "
+                               f"the file holds {data.size}")
         if not np.iscomplexobj(data):
             raise FrfFileError(f"{where}: ord_data_type must be complex (5 or 6) for an FRF")
         if f_ref is None:

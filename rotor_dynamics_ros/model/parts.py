@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
+from ..numerics.limits import TOOL_NUMBER_MAX
 from .fields import _check, _is_real, _number_problem, _raise_if
 
 __all__ = ["Bearing", "Holder", "Joint", "Material", "Segment", "Tool"]
@@ -319,6 +320,8 @@ def _tool_problems(t, path: str) -> list:
         e.append(f"{path}.joint: must be a Joint or None, got {type(t.joint).__name__}")
     if t.holder is not None and not isinstance(t.holder, Holder):
         e.append(f"{path}.holder: must be a Holder or None, got {type(t.holder).__name__}")
-    if t.number is not None and (isinstance(t.number, bool) or not isinstance(t.number, int) or t.number < 1):
-        e.append(f"{path}.number: must be an integer >= 1 (the controller's tool number), got {t.number!r}")
+    if t.number is not None and (isinstance(t.number, bool) or not isinstance(t.number, int)
+                                 or not 1 <= t.number <= TOOL_NUMBER_MAX):
+        e.append(f"{path}.number: must be an integer in [1, {TOOL_NUMBER_MAX}] (the controller's tool number, "
+                 f"TOOL_NUMBER_MAX), got {t.number!r}")
     return e

@@ -26,13 +26,14 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass
 
 from ..io.bounded_readers import zip_archive, zip_member
 from ..numerics.files import InputFileError, decode_utf8, read_regular_file
-from ..numerics.limits import TOOL_LIBRARY_MAX_BYTES, TOOL_LIBRARY_MAX_TOOLS
+from ..numerics.limits import TOOL_LIBRARY_MAX_BYTES, TOOL_LIBRARY_MAX_TOOLS, TOOL_NUMBER_MAX
 from .fields import ModelError, _is_real
 from .parts import Holder, Joint, Segment, Tool
 
@@ -75,13 +76,22 @@ class _Bad(ValueError):
     """One entry cannot be mapped: the message names the field."""
 
 
+_CONTROL = re.compile(r"[\x00-\x1f\x7f]")
+
+
+def _printable(text: str) -> str:
+    """A warning line with its control characters shown as \\xNN: a library's text (a NUL, an ESC
+    sequence) must not reach the terminal raw."""
+    return _CONTROL.sub(lambda m: f"\\x{ord(m[0]):02x}", text)
+
+
 def _label(entry, index) -> str:
     """How a warning names an entry: its description and controller number (and its place)."""
     desc = entry.get("description") if isinstance(entry, Mapping) else None
     pp = entry.get("post-process") if isinstance(entry, Mapping) else None
     number = pp.get("number") if isinstance(pp, Mapping) else None
-    return (f"tool {str(desc) if desc else '(no description)'!r} "
-            f"(number {number if number is not None else 'none'}, data[{index}])")
+    shown = "none" if number is None else str(number) if type(number) is int else repr(number)[:40]
+    return f"tool {str(desc) if desc else '(no description)'!r} (number {shown}, data[{index}])"
 
 
 def _value(mapping, key, path, *, required=True, positive=True, allow_zero=False):
@@ -175,8 +185,10 @@ def _tool(entry, index, overrides) -> tuple:
     number = pp.get("number") if isinstance(pp, Mapping) else None
     if isinstance(number, float) and number.is_integer():
         number = int(number)
-    if number is not None and (isinstance(number, bool) or not isinstance(number, int) or number < 0):
-        raise _Bad(f"{path}.post-process.number: must be an integer >= 1, got {number!r}")
+    if number is not None and (isinstance(number, bool) or not isinstance(number, int)
+                               or not 0 <= number <= TOOL_NUMBER_MAX):
+        raise _Bad(f"{path}.post-process.number: must be an integer in [1, {TOOL_NUMBER_MAX}] (TOOL_NUMBER_MAX; "
+                   f"0 = none), got {number!r}")
     number = number or None  # Fusion writes 0 for "no number"
     tool_id = f"T{number}" if number else str(entry.get("guid") or f"tool{index}")
     o = _override(overrides, tool_id, number, path)
@@ -232,7 +244,7 @@ def tools_from_library(data, *, overrides: Mapping | None = None, source: str = 
         tools.append(tool)
         descriptions.append(str(entry.get("description") or ""))
         notes.extend(f"{label}: {n}" for n in extra)
-    return ToolLibrary(tuple(tools), tuple(notes), source, tuple(descriptions))
+    return ToolLibrary(tuple(tools), tuple(_printable(n) for n in notes), source, tuple(descriptions))
 
 
 def _library_bytes(path: str) -> bytes:
