@@ -99,7 +99,7 @@ class TestAgent:
 
     __test__ = False  # not a pytest class
 
-    def __init__(self, layout: str = "2x", version: str = "2.0", buffer_size: int = 64, device: str = "VMC",
+    def __init__(self, layout: str = "2x", version: str = "2.0", buffer_size: int = 1024, device: str = "VMC",
                  probe: bytes | None = None):
         self.items = ITEMS_LEGACY if layout == "legacy" else ITEMS_2X
         self._probe = probe  # a real agent's MTConnectDevices document, served with this agent's Header

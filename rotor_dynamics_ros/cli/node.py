@@ -6,6 +6,7 @@ before anything is built or sourced. Topics, QoS, parameters and diagnostics: do
 """
 from __future__ import annotations
 
+import gc
 import os
 import signal
 import sys
@@ -131,6 +132,10 @@ def run(argv, exe: str, usage: str, make_node, *, dds_profile: bool = True, read
             node.destroy_node()
         if rclpy.ok():
             rclpy.shutdown()
+        # Everything is closed: the interpreter's last garbage collections at exit, over every object
+        # of asyncua, rclpy and numpy, took 0.4-0.8 s of the time from SIGINT to the end of the process
+        # (bench/bench_bridges.py --hostile); frozen objects are left to the process's end instead.
+        gc.freeze()
     return 0
 
 
