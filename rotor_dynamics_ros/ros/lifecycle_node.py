@@ -78,7 +78,7 @@ class RotorDynamicsLifecycleNode(RotorDynamicsNode, LifecycleNode):
                 raise Cancelled("interrupted")
             self._configure()
             # checks the settings against the tool, fills the cache; stops when _configure_stopped()
-            self.pipeline.boundary(self.tool, should_stop=self._configure_stopped)
+            self.pipeline.answering(self.tool, should_stop=self._configure_stopped)  # ZOA, and SD where wanted
             if self._configure_stopped():
                 raise Cancelled("stopped")
             self._start()
