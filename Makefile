@@ -13,6 +13,9 @@ PKG    := rotor_dynamics_ros
 # .ci/run reads pytest's own exit status from here (make itself only ever exits 0 or 2).
 PYTEST_EXIT_FILE ?= $(BUILD)/pytest-exit-status
 PYTEST_ARGS ?= test
+# Always part of `make test`: every skip with its reason, and the 30 slowest tests (pytest.ini has the
+# rest: markers, per-test timeout).
+PYTEST_OPTS := -rs --durations=30
 
 STAMP_VENV := $(VENV)/.rdr-venv.stamp
 STAMP_DEPS := $(VENV)/.rdr-deps.stamp
@@ -35,7 +38,7 @@ help:
 	@echo "make setup   create .venv (python3 >= 3.11), install pinned deps, build rotor_dynamics_msgs,"
 	@echo "             install $(PKG) editable (idempotent)"
 	@echo "make demo    setup, then run the demo on the built-in default model"
-	@echo "make test    setup, then pytest"
+	@echo "make test    setup, then pytest $(PYTEST_OPTS) $(PYTEST_ARGS)"
 	@echo "make bench   setup, then every bench/bench_*.py"
 	@echo "make figures setup, then redraw the README figures in docs/img/"
 	@echo "make lock    rewrite constraints.txt from the current venv"
@@ -105,7 +108,7 @@ figures: setup
 
 test: setup | $(BUILD)
 	@rm -f "$(PYTEST_EXIT_FILE)"
-	@$(PY) -m pytest $(PYTEST_ARGS); rc=$$?; echo $$rc > "$(PYTEST_EXIT_FILE)"; exit $$rc
+	@$(PY) -m pytest $(PYTEST_OPTS) $(PYTEST_ARGS); rc=$$?; echo $$rc > "$(PYTEST_EXIT_FILE)"; exit $$rc
 
 bench: setup
 	@set -e; found=0; for f in bench/bench_*.py; do \
