@@ -9,7 +9,7 @@ import logging
 
 import pytest
 
-rclpy = pytest.importorskip("rclpy")
+import rclpy
 from node_rig import FAST, NodeRig  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import pytest
 
-pytest.importorskip("rclpy")
 from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
 from rclpy.serialization import deserialize_message, serialize_message  # noqa: E402
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore  # noqa: E402

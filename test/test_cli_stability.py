@@ -140,7 +140,6 @@ def test_bad_frf_files_are_clear_errors(tmp_path, capsys):
 
 
 def test_model_input_shows_rotating_and_idle(tmp_path, capsys):
-    pytest.importorskip("rotor_dynamics_ros.assembly.assembly")
     out = tmp_path / "t1.csv"
     rc = main(["lobes", str(DEFAULT_MODEL_PATH), "--tool", "T1", "--speed-min", "18000", "--speed-max", "22000",
                "--frf-speed-step", "2000", "--method", "exact", "--out", str(out), "--plot", str(tmp_path / "t1.png")])

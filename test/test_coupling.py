@@ -26,7 +26,7 @@ def test_two_halves_equal_the_whole_beam(speed_rpm):
 
 def test_unequal_pieces_in_either_order_match_the_fem_stepped_shaft():
     """A stepped shaft (two diameters) vs Nelson's FEM of the same shaft."""
-    fem = pytest.importorskip("rotor_dynamics_ros.fem.nelson")
+    from rotor_dynamics_ros.fem import nelson as fem
     a, b = Segment(0.1, 0.05), Segment(0.06, 0.03)
     A = segment_receptance(a, STEEL, F, 20000.0, method="exact")
     B = segment_receptance(b, STEEL, F, 20000.0, method="exact")
@@ -40,7 +40,7 @@ def test_unequal_pieces_in_either_order_match_the_fem_stepped_shaft():
 
 
 def test_flexible_joint_matches_fem_joint():
-    fem = pytest.importorskip("rotor_dynamics_ros.fem.nelson")
+    from rotor_dynamics_ros.fem import nelson as fem
     a, b = Segment(0.08, 0.04), Segment(0.05, 0.02)
     joint = Joint(translational_stiffness=2e8, rotational_stiffness=3e5,
                   translational_damping=50.0, rotational_damping=0.2)

@@ -58,7 +58,7 @@ def test_a_nul_in_a_tool_id_behind_another_encapsulation_header():
     """The raw checks skipped a ToolChange whose encapsulation said PL_CDR_LE (0x0003): Fast CDR still
     decodes it as little-endian CDR, so a NUL in its id was cut again, and its segment count was not
     read before decoding. The low bit of the header is the endianness, as Fast CDR reads it."""
-    msgs = pytest.importorskip("rotor_dynamics_msgs.msg")
+    import rotor_dynamics_msgs.msg as msgs
     from rclpy.serialization import deserialize_message, serialize_message
 
     from rotor_dynamics_ros.messages.guards import raw_segment_count, tool_id_nul_problem

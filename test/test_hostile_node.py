@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import pytest
 
-rclpy = pytest.importorskip("rclpy")
+import rclpy
 from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402
 from mcap.reader import make_reader  # noqa: E402
 from rcl_interfaces.msg import Log  # noqa: E402

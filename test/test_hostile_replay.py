@@ -17,7 +17,7 @@ from rotor_dynamics_ros.model import DEFAULT_MODEL_PATH
 from rotor_dynamics_ros.recording.writer import SessionRecorder
 from test_hostile_files import alias_bomb
 
-msgs = pytest.importorskip("rotor_dynamics_msgs.msg", reason="rotor_dynamics_msgs is not built")
+import rotor_dynamics_msgs.msg as msgs
 TEXT = open(DEFAULT_MODEL_PATH, encoding="utf-8").read()
 T0 = 1_765_000_000_000_000_000
 

@@ -34,7 +34,6 @@ def test_node_docs_list_every_limit_with_value_and_reason(name):
 
 
 def test_every_limit_parameter_is_declared_with_the_limit_as_default():
-    pytest.importorskip("rclpy")
     from rotor_dynamics_ros.ros.guard import LIMIT_PARAMETERS
 
     params = {limit.parameter: limit for limit in LIMITS.values() if limit.parameter}

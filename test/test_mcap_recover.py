@@ -26,6 +26,7 @@ from rotor_dynamics_ros.cli.main import main as cli_main
 from rotor_dynamics_ros.recording.recover import McapFileError, recover
 from rotor_dynamics_ros.recording.writer import SessionRecorder
 from test_recording import count_messages_on_disk
+from waiting import readline_within
 
 CONFIG = {"model_yaml": "name: m\n", "model_file": "m.yaml", "parameters": {}}
 
@@ -143,8 +144,8 @@ def test_kill9_of_a_recording_process_then_recover(tmp_path):
     proc = subprocess.Popen([sys.executable, "-c", RECORDER_SCRIPT, str(tmp_path)], stdin=subprocess.PIPE,
                             stdout=subprocess.PIPE, text=True)
     try:
-        path = proc.stdout.readline().strip()
-        assert proc.stdout.readline().strip() == "wrote 300"
+        path = readline_within(proc, 60.0, "the recorder's file name").strip()
+        assert readline_within(proc, 60.0, "the recorder's first 300").strip() == "wrote 300"
         deadline = time.monotonic() + 20.0  # the recorder's own thread flushes; nobody calls flush()
         while count_messages_on_disk(path) < 300 and time.monotonic() < deadline:
             time.sleep(0.05)
@@ -153,7 +154,7 @@ def test_kill9_of_a_recording_process_then_recover(tmp_path):
         proc.stdin.flush()
         last = -1
         while last < 600:
-            last = int(proc.stdout.readline())
+            last = int(readline_within(proc, 30.0, "the recorder's count"))
         os.kill(proc.pid, signal.SIGKILL)
         proc.wait(timeout=10)
     finally:
@@ -212,10 +213,6 @@ def test_cli_mcap_recover(tmp_path, capsys):
 def test_kill9_of_the_real_node_then_recover_and_verify(tmp_path, ros_context):
     """The node as its own process (as `ros2 run` starts it), killed mid-session; the recovered file
     holds the flushed inputs and outputs and still passes `replay --mode verify`."""
-    import importlib.util
-
-    if importlib.util.find_spec("rotor_dynamics_ros.assembly.assembly") is None:
-        pytest.skip("the node's physics (assembly) is not there yet")
     import rclpy
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy

@@ -12,7 +12,7 @@ import time
 
 import pytest
 
-msg = pytest.importorskip("rotor_dynamics_msgs.msg", reason="rotor_dynamics_msgs is not built (run make setup)")
+import rotor_dynamics_msgs.msg as msg
 
 # name -> ROS IDL type, from issue 5 ("Messages") and docs/design.md ("added fields").
 EXPECTED_FIELDS = {

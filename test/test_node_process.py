@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-rclpy = pytest.importorskip("rclpy")
+import rclpy
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rotor_dynamics_msgs.msg import CuttingRecommendation  # noqa: E402
@@ -81,7 +81,7 @@ def test_executable_answers_and_exits_cleanly(ros_context, tmp_path, sig):
             out, err = proc.communicate(timeout=30)
         except subprocess.TimeoutExpired:
             proc.kill()
-            out, err = proc.communicate()
+            out, err = proc.communicate(timeout=30)  # an SD child holding the pipe must not hang it
             pytest.fail(f"node did not exit within 30 s of {sig!r}: {err[-2000:]}")
     assert proc.returncode == 0, err[-3000:]
     assert "Traceback" not in err, err[-3000:]

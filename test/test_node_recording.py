@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-rclpy = pytest.importorskip("rclpy")
+import rclpy
 
 import numpy as np  # noqa: E402
 from diagnostic_msgs.msg import DiagnosticStatus  # noqa: E402

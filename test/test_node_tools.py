@@ -8,7 +8,7 @@ import os
 import numpy as np
 import pytest
 
-rclpy = pytest.importorskip("rclpy")
+import rclpy
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
 from rotor_dynamics_msgs.msg import CuttingRecommendation, ToolChange, ToolTipFrf  # noqa: E402
 from std_msgs.msg import Float64  # noqa: E402

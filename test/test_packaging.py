@@ -4,7 +4,7 @@ colcon (colcon-core + colcon-ros from PyPI, in the venv) builds both packages, r
 (ament_cmake, msg_defs/) and rotor_dynamics_ros (ament_python), into a temporary directory. The
 tests then source the generated install/local_setup.sh, as a ROS user would, and resolve each
 executable the way `ros2 run PKG EXE` does: `<get_package_prefix(PKG)>/lib/PKG/EXE`. There is no
-ros2 CLI on PyPI (see ../shared/notes/ros-from-pypi.md), so that lookup is reproduced here.
+ros2 CLI on PyPI, so that lookup is reproduced here.
 
 This is the slowest test of the suite (a real CMake build of the interface package, ~20 s).
 """
@@ -28,7 +28,7 @@ VENV_BIN = Path(sys.executable).parent
 VENV = VENV_BIN.parent
 PKG = "rotor_dynamics_ros"
 MSGS = "rotor_dynamics_msgs"
-# Console scripts required by issue 2 / docs/design.md (entry points), module that provides each.
+# Console scripts (docs/design.md, entry points), and the module that provides each.
 EXECUTABLES = {
     "rotor-dynamics": "rotor_dynamics_ros/cli/main.py",
     "rotor_dynamics_node": "rotor_dynamics_ros/cli/node.py",
@@ -89,11 +89,11 @@ def _run_python(env: dict[str, str], code: str, cwd: Path | None = None) -> str:
 
 
 def _assert_help_exits_zero(exe: str, path: Path, env: dict[str, str], cwd: Path) -> None:
-    """Run `<path> --help` as `ros2 run` would exec it; skip if it needs a module not written yet."""
+    """Run `<path> --help` as `ros2 run` would exec it. Any failure fails, a missing module first of
+    all: a subpackage left out of the install (rotor_dynamics_ros.cli, say) is what this is for."""
     proc = subprocess.run([str(path), "--help"], cwd=cwd, env=env, capture_output=True, text=True, timeout=120)
-    missing = re.search(r"ModuleNotFoundError: No module named '(rotor_dynamics_ros\.\w+)'", proc.stderr)
-    if proc.returncode != 0 and missing and not (ROOT / (missing.group(1).replace(".", "/") + ".py")).exists():
-        pytest.skip(f"{exe} needs {missing.group(1)}, which is not written yet")
+    missing = re.search(r"ModuleNotFoundError: No module named '([\w.]+)'", proc.stderr)
+    assert not missing, f"{exe} ({path}) cannot import {missing.group(1)}:\n{proc.stderr[-2000:]}"
     assert proc.returncode == 0, f"{path} --help exited {proc.returncode}:\n{proc.stderr[-2000:]}"
     assert "usage:" in proc.stdout.lower()
 
@@ -146,8 +146,7 @@ def test_installed_package_finds_its_default_model(workspace):
 
 @pytest.mark.parametrize("exe", sorted(EXECUTABLES))
 def test_ros2_run_help_exits_zero(workspace, exe):
-    if not (ROOT / EXECUTABLES[exe]).exists():
-        pytest.skip(f"{EXECUTABLES[exe]} is not written yet")
+    assert (ROOT / EXECUTABLES[exe]).is_file(), f"{exe}: its module {EXECUTABLES[exe]} is missing"
     _, env = workspace
     # What `ros2 run rotor_dynamics_ros <exe>` executes:
     path = _run_python(env, f"from ament_index_python.packages import get_package_prefix as g; "
@@ -158,18 +157,18 @@ def test_ros2_run_help_exits_zero(workspace, exe):
 @pytest.mark.skipif(not IN_VENV, reason="only for the project venv made by `make setup`")
 @pytest.mark.parametrize("exe", sorted(EXECUTABLES))
 def test_ros2_run_lookup_in_the_venv(exe, ros_domain_id):
-    # `make setup` registers the editable install in the venv's own ament index.
-    if not (VENV / "share" / "ament_index" / "resource_index" / "packages" / PKG).exists():
-        pytest.skip("the venv was not set up by `make setup` (no ament index entry)")
-    if not (ROOT / EXECUTABLES[exe]).exists():
-        pytest.skip(f"{EXECUTABLES[exe]} is not written yet")
+    # `make setup` registers the editable install in the venv's own ament index (and `make test` runs
+    # `make setup` first, so a missing entry or link is the Makefile's regression, not a stale venv).
+    index = VENV / "share" / "ament_index" / "resource_index" / "packages" / PKG
+    assert index.exists(), f"{index} missing: `make setup` did not register {PKG} in the venv's ament index"
+    assert (ROOT / EXECUTABLES[exe]).is_file(), f"{exe}: its module {EXECUTABLES[exe]} is missing"
     env = _clean_env(ROS_DOMAIN_ID=str(ros_domain_id))
     prefix = _run_python(env, f"from ament_index_python.packages import get_package_prefix as g; print(g('{PKG}'))",
                          cwd=VENV)
     assert Path(prefix) == VENV
-    if not (Path(prefix) / "lib" / PKG / exe).exists():  # the colcon test above checks the install itself
-        pytest.skip(f"{exe} is not linked into the venv yet: run `make setup` (setup.py changed)")
-    _assert_help_exits_zero(exe, Path(prefix) / "lib" / PKG / exe, env, cwd=VENV)
+    link = Path(prefix) / "lib" / PKG / exe
+    assert link.exists(), f"{link} missing: `make setup` links every console script there (the colcon test checks the install)"
+    _assert_help_exits_zero(exe, link, env, cwd=VENV)
 
 
 def _pins(path: Path) -> dict:

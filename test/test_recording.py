@@ -121,7 +121,7 @@ def test_schema_text_has_dependencies_depth_first_each_once():
 
 
 def test_custom_message_schema_and_values():
-    msgs = pytest.importorskip("rotor_dynamics_msgs.msg", reason="rotor_dynamics_msgs not built")
+    import rotor_dynamics_msgs.msg as msgs
     sep = "\n" + "=" * 80 + "\n"
     text = message_definition("rotor_dynamics_msgs/msg/ToolChange")
     assert text == (_msg("rotor_dynamics_msgs", "ToolChange")
@@ -132,7 +132,7 @@ def test_custom_message_schema_and_values():
 
 
 def test_custom_messages_round_trip_through_rosbags(tmp_path):
-    msgs = pytest.importorskip("rotor_dynamics_msgs.msg", reason="rotor_dynamics_msgs not built")
+    import rotor_dynamics_msgs.msg as msgs
     rec = SessionRecorder(tmp_path, "n", max_file_mb=0, config=CONFIG)
     rec.add_channel("/tool_change", "rotor_dynamics_msgs/msg/ToolChange", None)
     rec.add_channel("/tool_tip_frf", "rotor_dynamics_msgs/msg/ToolTipFrf", LATCHED)

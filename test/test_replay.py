@@ -19,7 +19,7 @@ from rotor_dynamics_ros.recording.writer import SessionRecorder
 from rotor_dynamics_ros.recording.replay import main as replay_main
 from rotor_dynamics_ros.recording.replay import publish
 
-msgs = pytest.importorskip("rotor_dynamics_msgs.msg", reason="rotor_dynamics_msgs is not built")
+import rotor_dynamics_msgs.msg as msgs
 CONFIG = {"model_yaml": "name: m\n", "model_file": "m.yaml", "parameters": {}}
 BEST_EFFORT = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT)
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)

@@ -5,7 +5,6 @@ DDS tests use this process's own domain id (conftest).
 """
 from __future__ import annotations
 
-import importlib.util
 import threading
 from pathlib import Path
 
@@ -18,7 +17,7 @@ from rotor_dynamics_ros.recording.replay import main as replay_main
 from rotor_dynamics_ros.recording.replay import publish
 from node_rig import NodeRig  # noqa: E402
 
-msgs = pytest.importorskip("rotor_dynamics_msgs.msg", reason="rotor_dynamics_msgs is not built")
+import rotor_dynamics_msgs.msg as msgs
 RELIABLE = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
 LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
@@ -26,10 +25,6 @@ LATCHED = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE, durability
 # --- with the real node ----------------------------------------------------------------------
 
 LATCHED_QOS = LATCHED
-
-
-def _node_available() -> bool:
-    return importlib.util.find_spec("rotor_dynamics_ros.assembly.assembly") is not None
 
 
 class Cnc:
@@ -57,8 +52,6 @@ def custom_tool_message(model) -> "msgs.ToolChange":
 @pytest.fixture(scope="module")
 def node_session(ros_domain_id, tmp_path_factory):
     """A session recorded by the real node: speed 12000 (T1), a custom tool, speed 18000, tool T2."""
-    if not _node_available():
-        pytest.skip("the node's physics (assembly) is not there yet")
     import rclpy
     from rclpy.context import Context
 
@@ -190,8 +183,6 @@ def test_verify_uses_the_configuration_in_force_after_a_parameter_change(ros_dom
     every depth limit scales exactly as 1/Kt: a_lim = -2 pi Lambda_R (1 + kappa^2) / (N Kt)). The node
     records the new configuration when it takes effect and verify recomputes each output with the
     configuration in force at its log time, so it passes; with only the first one it could not."""
-    if not _node_available():
-        pytest.skip("the node's physics (assembly) is not there yet")
     import json
 
     import rclpy

@@ -15,9 +15,9 @@ import pytest
 from std_msgs.msg import Float64
 
 from node_rig import NodeRig
-from waiting import wait_until
+from waiting import readline_within, wait_until
 
-msgs = pytest.importorskip("rotor_dynamics_msgs.msg", reason="rotor_dynamics_msgs is not built")
+import rotor_dynamics_msgs.msg as msgs
 
 # The default case at 18 050 rpm, where issue 15's independent SD (on a 12-mode fit of the idle FRF)
 # found a 0.69 mm flip limit and the ZOA 3.58 mm. The node fits the FRF at its nearest node speed
@@ -89,7 +89,7 @@ def test_the_child_ends_with_the_node(end):
     parent = subprocess.Popen([sys.executable, "-c", _PARENT, "close" if end == "close" else "wait"],
                               stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
-        child = int(parent.stdout.readline())
+        child = int(readline_within(parent, 120.0, "the parent's child pid"))  # imports, model, spawn
         time.sleep(1.0)
         assert not _gone(child), "the SD child ended before the test could end its node"
         if end == "kill -9":
@@ -98,7 +98,7 @@ def test_the_child_ends_with_the_node(end):
         else:
             parent.stdin.write("close\n")
             parent.stdin.flush()
-            assert parent.stdout.readline().strip() == "closed"
+            assert readline_within(parent, 30.0, "the parent's close()").strip() == "closed"
         assert wait_until(lambda: _gone(child), 20.0, step_s=0.05), f"SD child {child} outlived its node"
     finally:
         if parent.poll() is None:

@@ -112,7 +112,6 @@ def test_speed_dependent_boundary_bad_refinement_options_are_named(kwargs, field
 
 # ---------------------------------------------------------------- the default model (paper §3.2)
 def test_default_model_rotating_boundary_differs_from_idle():
-    pytest.importorskip("rotor_dynamics_ros.assembly.assembly")
     from rotor_dynamics_ros.assembly.assembly import Assembly
     from rotor_dynamics_ros.model import load_model
     from rotor_dynamics_ros.stability.frequency_grid import refine_for_lobes

@@ -8,7 +8,6 @@ from dataclasses import replace
 
 import pytest
 
-pytest.importorskip("rotor_dynamics_msgs")
 from rotor_dynamics_msgs.msg import ToolChange, ToolSegment  # noqa: E402
 
 from rotor_dynamics_ros.messages.conversions import tool_from_message, tool_to_message  # noqa: E402
