@@ -60,8 +60,12 @@ def test_zero_rpm_and_spin_reversal(method):
     fwd = asm.tool_tip_frf("T1", 30000.0, f, method=method)
     rev = asm.tool_tip_frf("T1", -30000.0, f, method=method)
     assert np.max(np.abs(fwd.H[:, 0, 1])) > 1e-3 * np.max(np.abs(fwd.H[:, 0, 0]))
-    np.testing.assert_allclose(rev.H[:, 0, 1], -fwd.H[:, 0, 1], rtol=1e-8, atol=1e-22)
     np.testing.assert_allclose(rev.H[:, 0, 0], fwd.H[:, 0, 0], rtol=1e-8)
+    # The cross entry is the same ±Ω computation as the direct ones, small by physics (and crossing
+    # zero): its rounding is that of the FRF at that frequency, so it gets the direct entries' 1e-8
+    # of max|H(f)| (relative to itself it was 6e-9 of 1e-8 where Hxy crosses zero).
+    scale = np.abs(fwd.H).reshape(f.size, -1).max(axis=1)
+    assert np.all(np.abs(rev.H[:, 0, 1] + fwd.H[:, 0, 1]) <= 1e-8 * scale)
     # cross-coupled bearings couple the planes even at rest
     coupled = replace(model, bearings=tuple(replace(b, kxy=2e7, kyx=2e7) for b in model.bearings))
     assert np.max(np.abs(Assembly(coupled).tool_tip_frf("T1", 0.0, f, method=method).H[:, 0, 1])) > 0
@@ -93,7 +97,7 @@ def test_bearing_inside_a_segment_equals_presplit_segments():
 def test_default_model_against_fem(speed_rpm, tool):
     """Nelson FEM of the whole assembly (fem.py) as the independent yardstick: |H| within 1 %
     wherever |H| is within a factor 10 of its peak, and the same main peak frequency (0.5 %)."""
-    fem = pytest.importorskip("rotor_dynamics_ros.fem.nelson")
+    from rotor_dynamics_ros.fem import nelson as fem
     model = load_model(DEFAULT_MODEL_PATH)
     f = GRID[1:]
     ref = fem.fem_tool_tip_frf(model, tool, speed_rpm, f).H
@@ -109,7 +113,7 @@ def test_default_model_against_fem(speed_rpm, tool):
 
 
 def test_flexible_holder_and_tool_joints_against_fem():
-    fem = pytest.importorskip("rotor_dynamics_ros.fem.nelson")
+    from rotor_dynamics_ros.fem import nelson as fem
     model = load_model(DEFAULT_MODEL_PATH)
     jh = Joint(translational_stiffness=5e8, rotational_stiffness=2e6, translational_damping=200.0)
     jt = Joint(translational_stiffness=2e8, rotational_stiffness=5e5, rotational_damping=1.0)

@@ -111,7 +111,8 @@ def peaks(f, H):
 
 def test_calibrated_model_predicts_30000_rpm(fit, truth):
     """Peaks of the calibrated model (Assembly) at 30 000 rpm against the FEM truth's: frequency
-    within 1 %, magnitude within 5 %; the nominal model misses by more than 5 % in frequency."""
+    within 0.05 %, magnitude within 1.5 % (docs/calibration.md reports 0.017 % and 0.6 %: the 282 Hz
+    Hxx peak is the worst in both); the nominal model misses by more than 5 % in frequency."""
     f = np.arange(1.0, 5000.0, 1.0)
     want = peaks(f, fem_tool_tip_frf(truth, "T1", 30000.0, f).H)
     got = peaks(f, Assembly(fit.model).tool_tip_frf("T1", 30000.0, f).H)
@@ -124,7 +125,7 @@ def test_calibrated_model_predicts_30000_rpm(fit, truth):
             k = np.argmin(abs(got[e][0] - fw))
             df, dh = got[e][0][k] / fw - 1, got[e][1][k] / hw - 1
             print(f"              {fw:9.2f}  {got[e][0][k]:9.2f}      {100 * df:+7.3f}   {100 * dh:+7.2f}")
-            assert abs(df) < 0.01 and abs(dh) < 0.05, (e, fw, got[e][0][k], dh)
+            assert abs(df) < 5e-4 and abs(dh) < 0.015, (e, fw, got[e][0][k], df, dh)
             worst_nominal = max(worst_nominal, abs(nom[e][0][np.argmin(abs(nom[e][0] - fw))] / fw - 1))
     assert worst_nominal > 0.05
 

@@ -6,10 +6,9 @@ from __future__ import annotations
 
 import pytest
 
-hypothesis = pytest.importorskip("hypothesis")
 from hypothesis import HealthCheck, given, settings  # noqa: E402
 
-pytest.importorskip("rotor_dynamics_msgs.msg")
+import rotor_dynamics_msgs.msg  # noqa: E402,F401  (the ToolChange targets need the built messages)
 from fuzz_targets import TARGETS  # noqa: E402
 
 # derandomize: the same cases every run (a fixed seed); no example database written into the tree
@@ -29,3 +28,8 @@ def test_fuzz_target(name):
 
     run()
     assert len(outcomes) >= 30 and set(outcomes) <= {"accepted", "refused"}
+    # Both sides are exercised: a target that refused every case (or took every one) would test
+    # nothing. bench/bench_fuzz.py's 12 500 cases put each outcome at 5 % or more of every target's
+    # cases (tool_change: 5.1 % accepted); here the least is 7 of 60.
+    for outcome in ("accepted", "refused"):
+        assert outcomes.count(outcome) >= 0.05 * len(outcomes), (name, outcome, outcomes.count(outcome), len(outcomes))

@@ -10,7 +10,7 @@ import subprocess
 
 import pytest
 
-rclpy = pytest.importorskip("rclpy")
+import rclpy
 from mcap.reader import make_reader  # noqa: E402
 from rotor_dynamics_msgs.msg import ToolChange, ToolSegment  # noqa: E402
 
@@ -111,10 +111,11 @@ def test_deep_model_at_start_up_is_one_line_and_exit_2(tmp_path, ros_domain_id):
 @pytest.mark.parametrize("sig, when", [(signal.SIGTERM, "busy"), (signal.SIGINT, "busy"),
                                        (signal.SIGINT, "starting")])
 def test_signals_end_the_node_in_every_state(ros_context, tmp_path, sig, when):
-    """SIGINT and SIGTERM end the node within a few seconds (the bench measures it: docs/node.md) with a
-    finished MCAP, also while the worker is in the middle of a long boundary (it took 30 s: close()
-    waited for the worker) and while it is starting (its first boundary). The wait here is generous
-    (load); the point is that a busy worker does not hold the exit."""
+    """SIGINT and SIGTERM end the node with exit status 0 and a finished MCAP, also while the worker is
+    in the middle of a long boundary (it took 30 s: close() waited for the worker) and while it is
+    starting (its first boundary). How fast is bench/bench_limits.py's to measure (exits: seconds per
+    state and signal, docs/node.md); here stop() only gives up after 20 s, so a worker that holds the
+    exit fails (rc is then -9), whatever the load."""
     # A tool of 10x the default segment cap keeps the worker busy for many seconds; at the cap the
     # fast grid computes it in ~1 s, shorter than the 1 Hz /diagnostics that must show it computing.
     slow = 10 * PART_MAX_SEGMENTS
@@ -128,10 +129,9 @@ def test_signals_end_the_node_in_every_state(ros_context, tmp_path, sig, when):
                 ToolSegment(length=0.06 / slow, outer_diameter=0.016 + 0.004 * (i % 2))
                 for i in range(slow)]))
             assert n.spin_until(lambda: n.pipeline_status()[1].get("state") == "computing", 30.0)
-        rc, seconds = n.stop(sig, timeout=20.0)
+        rc, _ = n.stop(sig, timeout=20.0)
         assert rc == 0, (rc, n.stderr()[-3000:])
         assert "Traceback" not in n.stderr()
-        assert seconds < 12.0, seconds
         assert _finished_mcap(tmp_path / "s")
     finally:
         n.close()

@@ -158,7 +158,16 @@ def test_state_space_json_and_quality(fits):
     assert np.allclose(A, np.diag(np.diag(A)))
     iw = 2j * np.pi * f
     h_ss = np.einsum("ik,nk,kj->nij", C, 1.0 / (iw[:, None] - np.diag(A)[None, :]), B)
-    np.testing.assert_allclose(h_ss, model.frf(f, include_hysteretic=False), atol=1e-12 * 1e-5, rtol=1e-9)
+    # Both are sums over the P poles of R_k/(iω − λ_k), in two orders (rank-1 factors here, residues
+    # there). Where the terms cancel (an entry far below its terms, up to 1e7 times here), rounding
+    # is relative to the sum of the terms' magnitudes, not to the entry: the bound of a P-term sum,
+    # P·eps·Σ|R_k,ij|/|iω − λ_k|, with 8x for the SVD factors and the divisions. (It was rtol=1e-9,
+    # which another CPU's BLAS broke by 3.2e-9 on 89 of the 3108 entries.)
+    p, r = model._all_poles()
+    assert A.shape[0] == 2 * p.size  # every residue kept at rank 2: nothing truncated by rank_tol
+    terms = np.einsum("np,pij->nij", 1.0 / np.abs(iw[:, None] - p[None, :]), np.abs(r))
+    err = np.abs(h_ss - model.frf(f, include_hysteretic=False))
+    assert np.all(err <= 8 * p.size * np.finfo(float).eps * terms), (err / terms).max()
     assert np.abs(np.imag(np.poly(np.diag(A)))).max() < 1e-6 * np.abs(np.poly(np.diag(A))).max()  # real system
     back = ModalModel.from_json(model.to_json())
     np.testing.assert_allclose(back.frf(f), model.frf(f), rtol=1e-14, atol=1e-22)

@@ -46,14 +46,18 @@ def _depth(npz, speed, capsys):
 
 
 def test_depth_frf_auto_is_safe_against_semi_discretization(idle_npz, reference, capsys):
+    """The CLI's SD (a fit of the 0.02 Hz FRF, default steps) against the reference (a fit of the
+    0.5 Hz FRF, 4x the steps) within the 1 % docs/stability.md claims for fits from 0.5 and 0.02 Hz
+    data (measured ≤ 0.2 %), and against the independent SD within 3 % (measured ≤ 1.6 %; its
+    two decimals alone are up to 0.7 %): two-sided, so a limit too shallow fails as one too deep."""
     for speed, issue_mm in ISSUE_SD_MM.items():
         r = _depth(idle_npz, speed, capsys)
         assert r["method"] == "sd"
-        assert r["critical_depth_m"] <= 1.05 * reference[speed]
-        assert r["critical_depth_m"] <= 1.05 * issue_mm * 1e-3
+        assert r["critical_depth_m"] == pytest.approx(reference[speed], rel=0.01), speed
+        assert r["critical_depth_m"] == pytest.approx(issue_mm * 1e-3, rel=0.03), speed
     for speed in AGREE:
         r = _depth(idle_npz, speed, capsys)
-        assert r["critical_depth_m"] == pytest.approx(reference[speed], rel=0.2)
+        assert r["critical_depth_m"] == pytest.approx(reference[speed], rel=0.01), speed
     r = _depth(idle_npz, 18050.0, capsys)
     assert r["instability"] == "flip"  # the ZOA has no flip lobes; 3.58 mm was its answer here
 

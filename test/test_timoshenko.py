@@ -194,7 +194,7 @@ def test_truncation_converges_with_modes():
 @pytest.mark.parametrize("dims", [(0.23, 0.09), (0.057, 0.12), (0.045, 0.018)])
 def test_against_fem_segment(speed_rpm, dims):
     """Nelson's rotating Timoshenko FEM (fem.py, 40 elements) is an independent reference."""
-    fem = pytest.importorskip("rotor_dynamics_ros.fem.nelson")
+    from rotor_dynamics_ros.fem import nelson as fem
     seg = Segment(*dims)
     f = np.arange(10.0, 4500.0, 10.0)  # the FEM loses digits to the rigid-body modes below ~1 Hz
     B = fem.fem_segment_receptance(seg, STEEL, f, speed_rpm, n_elements=40)
@@ -378,16 +378,20 @@ def test_residual_tails_batched_over_sections_equal_one_by_one():
             Exx, Exy = _exact_blocks(und, w, spin, 0.0)
             Mxx, Mxy = ms.modal_blocks(und, w, spin, None, w_hi, False)
             G0, G2, X1, X3 = got
-            # truncation O((ω/ω_N)⁶) in plane; the gyroscopic tail is tiny (1e-13 of G0 here),
-            # rounding in the closed form minus the modal sum dominates its check
+            # truncation O((ω/ω_N)⁶) in plane
             np.testing.assert_allclose((Exx[0] - Mxx[..., 0]).real, G0 + w * w * G2,
                                        rtol=0, atol=1e-5 * np.abs(G0).max())
             if spin == 0.0:
                 assert not np.any(X1) and not np.any(X3) and not np.any(Exy) and not np.any(Mxy)
             else:
                 assert np.abs(X1).max() > 0
+                # Across: the truncation (≤ 1.5e-4 of X1) plus the rounding of a difference of two
+                # evaluations, each good to ~1e-10 of its size. The rounding is relative to what
+                # cancels, |Exy| + |Mxy|, not to X1: for the disk the tail is 3e-10 of them (1e-13
+                # of G0), so its check is mostly that bound; for the others it is the truncation.
+                cancel = (np.abs(Exy[0]) + np.abs(Mxy[..., 0])).max() / w[0]
                 np.testing.assert_allclose((Exy[0] - Mxy[..., 0]).imag / w, X1 + w * w * X3,
-                                           rtol=0, atol=1e-2 * np.abs(X1).max())
+                                           rtol=0, atol=1e-3 * np.abs(X1).max() + 1e-10 * cancel)
 
 
 @pytest.mark.parametrize("speed_rpm", [31000.0, -18000.0])

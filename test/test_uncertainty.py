@@ -39,8 +39,10 @@ def test_covariance_samples_have_the_covariance():
     paths = ("bearings.front.kx", "bearings.front.ky", "bearings.rear.cx")
     band = ParameterBand(paths, get_values(MODEL, paths), log_covariance=C)
     z = np.log(band.samples(4096) / band.nominal)
-    np.testing.assert_allclose(np.cov(z.T), C, atol=2e-3, rtol=0.05)
-    assert np.all(z[:, 2] == 0) and abs(z[:, 0].mean()) < 0.005
+    # 4096 scrambled Sobol points: the sample covariance is within 0.12 % of C, and the means within
+    # 2.4e-5, for each of the scrambles seed=0..5; the held parameter's row and column are exactly 0.
+    np.testing.assert_allclose(np.cov(z.T), C, atol=0, rtol=5e-3)
+    assert np.all(z[:, 2] == 0) and np.abs(z[:, :2].mean(axis=0)).max() < 5e-4
     assert band.varied == paths[:2]
 
 
