@@ -1,4 +1,4 @@
-"""Benchmark of the multi-mode SD (multimode_sd.py): speed and convergence in the number of steps.
+"""Benchmark of the multi-mode SD (stability/semidiscretization.py): speed and convergence in the number of steps.
 
 Prints tables and writes bench_sd.json next to this file. Case: the default model's idle tool-tip FRF
 (T1) at 0.5 Hz, fitted by modal_fit; 2 teeth, D = 18 mm, ae = 3 mm, Kt = 625 MPa, Kr = 100 MPa,

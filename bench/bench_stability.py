@@ -82,7 +82,7 @@ def main(argv=None) -> int:
     results["given_frf"] = given
 
     # 2. speed-dependent boundary on the default model, including every FRF (fresh Assembly: no cache);
-    #    each node FRF: 2 Hz base grid, refined where the lobes jump (stability_grid.refine_for_lobes)
+    #    each node FRF: 2 Hz base grid, refined where the lobes jump (frequency_grid.refine_for_lobes)
     base = np.arange(2.0, 4500.0 + 1e-9, 2.0)
     sd_runs = {}
     for method in ("exact", "analytical"):

@@ -95,7 +95,7 @@ def test_bearing_inside_a_segment_equals_presplit_segments():
 @pytest.mark.parametrize("speed_rpm", [0.0, 40000.0])
 @pytest.mark.parametrize("tool", ["T1", "T2"])
 def test_default_model_against_fem(speed_rpm, tool):
-    """Nelson FEM of the whole assembly (fem.py) as the independent yardstick: |H| within 1 %
+    """Nelson FEM of the whole assembly (fem/nelson.py) as the independent yardstick: |H| within 1 %
     wherever |H| is within a factor 10 of its peak, and the same main peak frequency (0.5 %)."""
     from rotor_dynamics_ros.fem import nelson as fem
     model = load_model(DEFAULT_MODEL_PATH)

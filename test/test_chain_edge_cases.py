@@ -69,7 +69,7 @@ LAYOUTS = {
     "tool_three_segments_and_joint": _tools(replace(T1, joint=TOOL_JOINT, segments=(
         Segment(0.03, 0.022), Segment(0.025, 0.02), Segment(0.045, 0.018)))),
     "tool_and_holder_joints": replace(MODEL, holder_joint=HOLDER_JOINT, tools=(replace(T1, joint=TOOL_JOINT),)),
-    # no holder: the holder joint has nothing to join and is ignored (as by fem.py)
+    # no holder: the holder joint has nothing to join and is ignored (as by fem/nelson.py)
     "no_holder_bearings_at_both_ends": replace(MODEL, holder_segments=(), holder_joint=HOLDER_JOINT, bearings=(
         replace(REAR, position=0.0), replace(FRONT, position=MODEL.spindle_length))),
     "three_bearings_two_at_one_station": replace(MODEL, bearings=(

@@ -1,4 +1,4 @@
-"""The FE reference (fem.py, modes.py) against closed forms and hand calculations, not against the
+"""The FE reference (fem/nelson.py, fem/modes.py) against closed forms and hand calculations, not against the
 analytical code."""
 import math
 

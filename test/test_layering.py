@@ -28,7 +28,7 @@ DESIGN = (ROOT / "docs" / "design.md").read_text(encoding="utf-8")
 
 
 def _layer(title: str) -> tuple[str, ...]:
-    """Subpackages (`name/`) and top-level modules (`name.py`) listed in design.md's "Layers and
+    """Subpackages (`name/`) and top-level modules (`<name>.py`) listed in design.md's "Layers and
     imports" bullet **title**, in order."""
     start = DESIGN.index(f"- **{title}**")
     end = DESIGN.find("\n- ", start + 1)

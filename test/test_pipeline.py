@@ -106,7 +106,7 @@ def test_in_range_depth_matches_the_zoa_of_the_frf_at_that_very_speed(pipe, mode
     interpolation measured at most 3.1 % on this model (docs/node.md), so 5 % is the tolerance where
     the boundary is continuous; across a jump (a lobe ending within one grid step) the node must err
     on the safe side, never above the exact value by more than that. Both use lobes refined in
-    frequency (stability_grid.refine_for_lobes; the fine-grid reference is checked further below)."""
+    frequency (frequency_grid.refine_for_lobes; the fine-grid reference is checked further below)."""
     cutting = pipe.cutting_conditions(tool)
     fresh = Assembly(model, cache_size=1)
     h = (QUICK.speed_max_rpm - QUICK.speed_min_rpm) / (QUICK.boundary_points - 1)

@@ -1,4 +1,4 @@
-"""Multi-mode semi-discretization (multimode_sd.py) against references not derived from it.
+"""Multi-mode semi-discretization (stability/semidiscretization.py) against references not derived from it.
 
 References: the turning / 4-tooth-slotting closed forms; a first-order SD with the cut term in the
 exponent (Insperger, Stépán & Turi 2008, transcribed here, expm per step: the algorithm of the 1-2 DOF

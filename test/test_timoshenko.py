@@ -193,7 +193,7 @@ def test_truncation_converges_with_modes():
 @pytest.mark.parametrize("speed_rpm", [0.0, 40000.0])
 @pytest.mark.parametrize("dims", [(0.23, 0.09), (0.057, 0.12), (0.045, 0.018)])
 def test_against_fem_segment(speed_rpm, dims):
-    """Nelson's rotating Timoshenko FEM (fem.py, 40 elements) is an independent reference."""
+    """Nelson's rotating Timoshenko FEM (fem/nelson.py, 40 elements) is an independent reference."""
     from rotor_dynamics_ros.fem import nelson as fem
     seg = Segment(*dims)
     f = np.arange(10.0, 4500.0, 10.0)  # the FEM loses digits to the rigid-body modes below ~1 Hz
@@ -350,7 +350,7 @@ def test_characteristic_roots_at_low_frequency():
 
 def test_residual_tails_batched_over_sections_equal_one_by_one():
     """prepare_sections fits every section's residual tail at a new speed in one pass
-    (timoshenko_modal_sum.prefetch_tails): the same G0, G2, X1, X3 as section by section, at rest
+    (modal_sum.prefetch_tails): the same G0, G2, X1, X3 as section by section, at rest
     and in both spin directions, for solid, hollow, short and long slender sections; and the fit
     is the tail: between its sample frequencies the closed form minus the retained modal sum (both
     undamped) is G0 + ω²G2 in plane and iω(X1 + ω²X3) across."""

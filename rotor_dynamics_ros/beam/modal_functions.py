@@ -1,4 +1,4 @@
-"""The frequency functions of the modal sum's terms (timoshenko_modal_sum.py), each written
+"""The frequency functions of the modal sum's terms (modal_sum.py), each written
 straight into the product's scratch rather than built as (m, n) temporaries: the poles
 1/(dp ∓ sdω) of a whirl family's modes, a shared row times a constant (the rigid-body 1/ω², 1/ω),
 the residual rows; and the rows every segment of a build shares, kept once per frequency axis

@@ -1,5 +1,5 @@
 """Modal summation of the spinning Timoshenko segment (paper eqs. 51–63) on the eigen-solution of
-``timoshenko_modes``: per-family modal terms, rigid-body modes (eqs. 55–59), the tail of omitted
+``beam.modes``: per-family modal terms, rigid-body modes (eqs. 55–59), the tail of omitted
 modes from the closed form, all summed in one real matrix product over frequency. See
 docs/physics.md for the derivation and the measured convergence."""
 from __future__ import annotations
@@ -292,7 +292,7 @@ def modal_whirl(sec: Section, w: np.ndarray, Omega: float, n_modes, w_hi: float,
 
 def modal_family_rows(sec: Section, w: np.ndarray, Omega: float, rows, out=None) -> np.ndarray:
     """The analytical segment receptance (default truncation and residual, as
-    timoshenko.segment_whirl_t) as the entries ``rows`` (indices 4i + j of the 4×4 family block)
+    receptance.segment_whirl_t) as the entries ``rows`` (indices 4i + j of the 4×4 family block)
     of both families, (len(rows), 2n) [H_f | H_b] (n columns at Ω = 0, where the two are equal);
     w (n,) > 0 rad/s, Omega rad/s; out: optional flat complex buffer."""
     from .timoshenko import _W_HI_FACTOR

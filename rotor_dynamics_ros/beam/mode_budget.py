@@ -1,4 +1,4 @@
-"""How many modes a segment's modal sum needs, and the caps on it (issue 14; numerics/limits.py).
+"""How many modes a segment's modal sum needs, and the caps on it (numerics/limits.py).
 
 The paper's modal sum keeps every elastic mode below its top frequency (5x the highest requested one,
 at least 2 kHz, and below the second-spectrum cut-off). A slender segment has many: the count grows

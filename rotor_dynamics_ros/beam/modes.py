@@ -1,7 +1,7 @@
 """Eigen-solution of the free–free spinning Timoshenko segment (paper eqs. 12–43): per whirl family
-the roots of the characteristic determinant (timoshenko_roots.py, which also states the
+the roots of the characteristic determinant (roots.py, which also states the
 solutions), the eigenfunctions' end values, normalization and modal stiffness, and the damped
-poles and shapes; the modal sum (eqs. 51–63) built on it is in timoshenko_modal_sum.py.
+poles and shapes; the modal sum (eqs. 51–63) built on it is in modal_sum.py.
 
 Normalization: the state-space biorthonormality (eqs. 38–43) of the gyroscopic system reduces,
 for the family's real eigenfunction φ_r, to d_r = −φ_rᵀ Z'(ω_r) φ_r = 2[ω_r(m_A + m_I) − s m_I]

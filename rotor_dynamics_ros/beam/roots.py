@@ -1,6 +1,6 @@
 """Characteristic determinant of the free–free spinning Timoshenko segment (paper eqs. 12–24) and
 its roots: scan grids, bracket refinement, the damped secant. The normalized modes, damped poles
-and shapes built on them are in timoshenko_modes.py.
+and shapes built on them are in modes.py.
 
 Per whirl family (spin s = +|Ω| or −|Ω|; rotary inertia J = ρI(ω² − 2sω)) the undamped planar
 problem κGA(U'' − Ψ') + ρAω²U = 0, EIΨ'' + κGA(U' − Ψ) + JΨ = 0 has, below the second-spectrum

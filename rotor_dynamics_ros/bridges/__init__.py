@@ -1,4 +1,4 @@
-"""CNC bridges (issue 13): a controller's spindle speed and active tool -> `spindle_speed` / `tool_change`.
+"""CNC bridges: a controller's spindle speed and active tool -> `spindle_speed` / `tool_change`.
 
 An adapter subpackage (docs/design.md): it talks to the machine (HTTP, OPC UA) and translates, it
 computes nothing. Its protocol side is ROS-free and testable alone: common.py (dead band, one tool

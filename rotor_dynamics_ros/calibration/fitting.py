@@ -1,4 +1,4 @@
-"""Calibrate model parameters to measured tool-tip FRFs (issue 10, part 1).
+"""Calibrate model parameters to measured tool-tip FRFs (docs/calibration.md).
 
 Residual. For each measured entry and frequency in the band, r = w · ln(H_model / H_meas), split
 into its real part (the log-magnitude error) and imaginary part (the phase error, rad). A log

@@ -1,4 +1,4 @@
-"""The stability band: the lobes under what is uncertain in the model (issue 10, part 2).
+"""The stability band: the lobes under what is uncertain in the model (docs/calibration.md).
 
 The uncertain values are a ParameterBand: paths in the model file (parameters.py) with either
 user ranges (±% of the value, uniform) or the covariance of ln value that a calibration reports
@@ -10,7 +10,7 @@ linearization, because a boundary is the minimum over lobes: where a lobe takes 
 a kink in every parameter, and a first-order expansion at the nominal values misses that.
 
 The low edge is what the robust recommendation uses as the parameter band
-(stability.recommend(band_boundaries=[band.low])); the speed band then takes the smallest over
+(stability.recommend(band_boundaries=[BoundaryBand.low])); the speed band then takes the smallest over
 n·(1 ± δ) of it and of the nominal boundary.
 """
 from __future__ import annotations

@@ -3,7 +3,7 @@
 The FRF comes from a file (a tap test: UFF 58, CSV, npz) or from the model at a spindle speed. Only
 the entries really in a file are fitted. The fit is what the semi-discretization stability uses, and
 its JSON is read back by `ModalModel.from_json` (docs/stability.md).
-Errors are raised as ValueError/OSError and printed as one line with exit status 2 by cli.py.
+Errors are raised as ValueError/OSError and printed as one line with exit status 2 by cli/main.py.
 """
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """`rotor-dynamics frf | modes | verify`: tool-tip FRFs, natural modes and the paper's §3.1 check.
 
 Errors (a bad model file, an unknown tool, bad numbers) are raised as ValueError/OSError and turned
-into a one-line message with exit status 2 by cli.py.
+into a one-line message with exit status 2 by cli/main.py.
 """
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import time
 import numpy as np
 
 METHODS = ("analytical", "exact", "fem")
-_CSV_HEADER = "frequency_hz,Hxx_re,Hxx_im,Hxy_re,Hxy_im,Hyx_re,Hyx_im,Hyy_re,Hyy_im"  # frf_io.CSV_COLUMNS
+_CSV_HEADER = "frequency_hz,Hxx_re,Hxx_im,Hxy_re,Hxy_im,Hyx_re,Hyx_im,Hyy_re,Hyy_im"  # frf_files.CSV_COLUMNS
 
 
 def register(subparsers) -> None:
@@ -127,7 +127,7 @@ def cmd_frf(args) -> int:
 
 
 def write_csv(path, frequency_hz, H) -> None:
-    """CSV with one row per frequency: Hz, then Re/Im of Hxx, Hxy, Hyx, Hyy in m/N (frf_io's format,
+    """CSV with one row per frequency: Hz, then Re/Im of Hxx, Hxy, Hyx, Hyy in m/N (io/frf_files.py's format,
     so `lobes --frf FILE.csv` and read_frf read it back)."""
     from ..io import write_frf_csv
 

@@ -2,7 +2,7 @@
 
 Model input uses the FRF at each spindle speed (node FRFs every --frf-speed-step rpm, interpolated in
 speed; see docs/stability.md) and also reports the idle-FRF (0 rpm) answer, as in the paper's Table 3.
-Errors are raised as ValueError/OSError and printed as one line with exit status 2 by cli.py.
+Errors are raised as ValueError/OSError and printed as one line with exit status 2 by cli/main.py.
 """
 from __future__ import annotations
 

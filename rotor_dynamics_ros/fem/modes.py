@@ -1,4 +1,4 @@
-"""Natural frequencies, whirl directions and Campbell diagrams from the FE model (fem.py).
+"""Natural frequencies, whirl directions and Campbell diagrams from the FE model (nelson.py).
 
 The damped gyroscopic eigenproblem  (λ²M + λ(C_b + ΩG) + K_b + K_s) φ = 0  is solved in first-order
 (state-space) form. Hysteretic shaft damping has no time-domain form, so it is left out here: the

@@ -1,5 +1,5 @@
 """Bounded readers behind read_frf (frf_files.py): an .npz checked from its zip and npy headers before
-any array is read, and CSV rows with a capped line length and row count (issue 14).
+any array is read, and CSV rows with a capped line length and row count (numerics/limits.py).
 
 Why: a 2 MB .npz whose array inflates to 2 GB (deflate compresses zeros 1000:1) ended in an uncaught
 MemoryError inside np.load, and a 10^7-row CSV took 7.8 GB as a list of lists of strings. Here the

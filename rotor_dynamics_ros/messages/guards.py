@@ -1,4 +1,4 @@
-"""Checks of a received ToolChange before it is converted (issue 14): any process on the DDS domain can
+"""Checks of a received ToolChange before it is converted: any process on the DDS domain can
 publish one, so its size is bounded before anything is built from it, and a NUL inside `tool_id` (which
 the ROS string layer silently cuts at) is found in the raw CDR bytes.
 

@@ -1,5 +1,5 @@
 """Physically meaningful bounds of the model's inputs, checked where untrusted input is parsed (model
-files, ToolChange messages via `tool_from_segments`) before any computation (issue 14).
+files, ToolChange messages via `tool_from_segments`) before any computation.
 
 The dataclasses' own checks (parts.py) say what is valid at all (> 0, inner < outer); these say what is
 plausible for a machine tool and cheap enough to compute: a 1 nm diameter or a 1 km segment is a

@@ -1,7 +1,7 @@
 """The shop's CAM tool library as tools of the model: the Fusion 360 / Autodesk tool library JSON.
 
-The format is not documented by Autodesk; exports, converters and add-ins agree on (see
-../shared/notes/shop-floor.md): ``{"data": [tool, ...], "version": n}``, per tool ``type``, ``unit``
+The format is not documented by Autodesk; exports, converters and add-ins agree on:
+``{"data": [tool, ...], "version": n}``, per tool ``type``, ``unit``
 ("millimeters" or "inches"), ``description``, ``guid``, ``geometry`` (ISO 13399 symbols: DC cutting
 diameter, NOF flutes, LCF flute length, SFDM shank diameter, LB length below the holder (stick-out),
 OAL overall length, ``shoulder-length``, optionally ``shoulder-diameter``), ``holder`` with

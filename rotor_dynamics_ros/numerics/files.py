@@ -1,4 +1,4 @@
-"""Reading an input file without trusting it (model and FRF files; issue 14).
+"""Reading an input file without trusting it (model and FRF files).
 
 A path may name a FIFO (whose open() blocks until a writer appears, and then ignores SIGINT),
 /dev/zero (endless), a directory or a file far larger than any model. So the file is opened with

@@ -1,4 +1,4 @@
-"""Every input limit of the package, each with its value and its reason, in one place (issue 14).
+"""Every input limit of the package, each with its value and its reason, in one place.
 
 Hostile or careless input (a ToolChange from any process on the DDS domain, a model or FRF file from a
 user or another tool) must get a clear error, never a crash, a frozen node or unbounded memory. The

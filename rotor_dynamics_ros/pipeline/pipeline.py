@@ -18,7 +18,7 @@ new speed -> recommendation <= 0.5 s; measured in bench/bench_node.py):
   it (`lobe_frf`): the default model's bearing modes near 262-330 Hz have half-power widths of only
   2.5-5 Hz (c = 10 N s/m), so on the 0.5 Hz grid the lobe flanks, and the depth at many speeds, move by
   tens of percent (measured in bench/bench_lobe_accuracy.py; docs/node.md). The refinement
-  (stability_grid.refine_for_lobes) bisects the intervals where a lobe jumps; the FRF at the added
+  (frequency_grid.refine_for_lobes) bisects the intervals where a lobe jumps; the FRF at the added
   frequencies comes from a second `Assembly` whose tiny cache takes those one-off grids, so they never
   evict the per-speed spindle receptances of the main one that a fast tool change relies on.
 """
@@ -155,7 +155,7 @@ class Pipeline(Answers, SdStage):
     def lobe_frf(self, tool, speed_rpm: float, cutting, frf=None, should_stop=None):
         """(frequency_hz (m,), H (m, 2, 2)) for the lobes of `tool` at `speed_rpm`: the published grid
         (its FRF `frf` if given, else from the cached `frf`) with the intervals where a lobe jumps by more
-        than settings.lobe_tol bisected (stability_grid.refine_for_lobes; the added frequencies only are
+        than settings.lobe_tol bisected (frequency_grid.refine_for_lobes; the added frequencies only are
         evaluated, in `refine_assembly`). lobe_tol = 0: the published grid as it is."""
         tool = self.resolve_tool(tool)
         base = self.frf(tool, speed_rpm) if frf is None else frf

@@ -74,7 +74,7 @@ class Settings:
     method: str = "analytical"
     frf_speed_step_rpm: float = DEFAULT_FRF_SPEED_STEP_RPM
     boundary_points: int = 701
-    # Relative lobe jump that makes stability_grid.refine_for_lobes bisect a frequency interval of the
+    # Relative lobe jump that makes frequency_grid.refine_for_lobes bisect a frequency interval of the
     # published grid for the lobes (0 = lobes on the published grid only); see Pipeline.lobe_frf.
     lobe_tol: float = 0.05
     # Which stability solution answers (stability/method.py): the ZOA first, then, where `auto` (or

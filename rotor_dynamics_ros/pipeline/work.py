@@ -1,5 +1,5 @@
 """Bounded work per computation, checks of a parameter set as a whole, and abandoning a computation that
-a newer input made useless (issue 14). ROS-free; the node and replay call these through Settings and
+a newer input made useless. ROS-free; the node and replay call these through Settings and
 Pipeline. Limits and reasons: numerics/limits.py.
 
 - `work_problem(settings)`: each setting may be inside its range while together they ask for gigabytes

@@ -2,7 +2,7 @@
 
 ROS-free helpers (no rclpy import): the ``ros2msg`` schema text with its dependencies, the
 ``RIHS01`` type hash, the ``offered_qos_profiles`` form of a QoS profile, and the ``rosbag2``
-metadata record. See ../shared/notes/mcap-rosbag2.md.
+metadata record, as `ros2 bag record` (Jazzy) writes them (docs/recording.md).
 """
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
 """The `rotor_dynamics_session` metadata records as stored in a file: the model text once per change and
-compressed when long (issue 14), and read back to the plain configuration replay expects.
+compressed when long, and read back to the plain configuration replay expects.
 
 Stored keys: `model_file`, `parameters`, `package_version` (and `log_time_ns`) as given, plus
 `model_sha256` (of the UTF-8 model text) and the text itself as one of

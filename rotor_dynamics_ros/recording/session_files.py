@@ -1,5 +1,5 @@
 """The session files of one recorder in its directory: the total-size cap, oldest removed first, and
-the removal of a file whose open failed (issue 14; RECORD_TOTAL_MAX_MB in numerics/limits.py).
+the removal of a file whose open failed (RECORD_TOTAL_MAX_MB in numerics/limits.py).
 
 Only this node's own files are touched: names `<stem>_<YYYYmmddTHHMMSS>.<mmm>Z[_k].mcap`, which sort
 in time order. The directory is listed when a file opens; between opens the recorder reports the files

@@ -1,7 +1,7 @@
 """Session recording to MCAP files laid out as rosbag2 (Jazzy) writes them.
 
 Adapter layer: it never imports rclpy (QoS profiles are read by duck typing), so it can be tested and
-benchmarked without DDS. The layout follows ../shared/notes/mcap-rosbag2.md: profile ``ros2``,
+benchmarked without DDS. The layout is rosbag2's (Jazzy, docs/recording.md): profile ``ros2``,
 ``ros2msg`` schemas with their dependencies, CDR data, ``offered_qos_profiles`` and
 ``topic_type_hash`` on each channel, the ``rosbag2`` metadata record, zstd-compressed chunks.
 """

@@ -1,5 +1,5 @@
 """The node's /diagnostics content (docs/node.md, "Diagnostics"): one DiagnosticArray with a pipeline
-status and a recording status. A mixin of `RotorDynamicsNode` (ros_node.py)."""
+status and a recording status. A mixin of `RotorDynamicsNode` (ros/node.py)."""
 from __future__ import annotations
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue

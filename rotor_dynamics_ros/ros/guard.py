@@ -1,4 +1,4 @@
-"""What keeps the node answering whatever it is sent (issue 14; docs/node.md "Limits"). A mixin of
+"""What keeps the node answering whatever it is sent (docs/node.md "Limits"). A mixin of
 `RotorDynamicsNode` (node.py).
 
 - The limits a user may need to change, as parameters (`LIMIT_PARAMETERS`; values and reasons in

@@ -1,5 +1,5 @@
-"""The managed (lifecycle) variant of the node behind `rotor_dynamics_lifecycle_node` (issue 13 part 4;
-docs/node.md, "Managed node"). Same parameters, topics, QoS, services and computation as
+"""The managed (lifecycle) variant of the node behind `rotor_dynamics_lifecycle_node`
+(docs/node.md, "Managed node"). Same parameters, topics, QoS, services and computation as
 `RotorDynamicsNode`, whose steps it runs from the lifecycle transitions:
 
 - construction (unconfigured): the parameters are declared, nothing is loaded or published;

@@ -1,7 +1,7 @@
-"""Session recording hosted by the node (issue 6): every received and published message as raw CDR with
+"""Session recording hosted by the node: every received and published message as raw CDR with
 its receive/publish time, the session configuration at the start and again whenever a parameter change
 takes effect, ~/start_recording and ~/stop_recording, and recorder errors on /diagnostics. A mixin of
-`RotorDynamicsNode` (ros_node.py)."""
+`RotorDynamicsNode` (ros/node.py)."""
 from __future__ import annotations
 
 import json
@@ -79,7 +79,7 @@ class RecordingHost:
 
     def _log_recorder_error(self, error: str) -> None:
         """Log a recorder error once when it appears (and once when it clears): /diagnostics alone was
-        easy to miss (issue 14)."""
+        easy to miss."""
         if error == self._logged_recorder_error:
             return
         self._logged_recorder_error = error

@@ -1,5 +1,5 @@
 """Which stability solution answers: the zero-order (ZOA) boundary, the discretized delay equation on a
-fitted modal model (SD, modal_discretization.py), or `auto`.
+fitted modal model (SD, semidiscretization.py), or `auto`.
 
 The ZOA replaces the time-varying cutting force by its average over a tooth period. That is exact when
 the directional matrix does not vary (N = 4 full slotting) and good while some tooth is always in the

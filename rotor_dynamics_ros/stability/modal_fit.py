@@ -11,9 +11,9 @@ shaft's structural (hysteretic, loss factor γ) damping that no causal viscous m
 It is kept in frf() but dropped from state_space(), and so from the time-domain semi-discretization;
 its size is reported as hysteretic_background_m_per_n.
 
-Method (modal_vf.py): peaks → starting poles; relaxed vector fitting for common poles of all present
+Method (vector_fit.py): peaks → starting poles; relaxed vector fitting for common poles of all present
 entries; bounded variable-projection refinement of the poles; pruning of surplus poles; residues by
-linear least squares. Weights (modal_vf.weights): each point by 1/(the entry's envelope within ±4 % in
+linear least squares. Weights (vector_fit.weights): each point by 1/(the entry's envelope within ±4 % in
 frequency) so every peak counts however small, by √(0.1 + Lorentzians around the peaks) so the peaks
 decide, and by √Δf so that the fit approximates an integral and does not depend on the sampling.
 Residual terms: two starting poles above the band (kept above 1.1 f_max, ζ ≥ 0.05) and one fixed real

@@ -18,7 +18,7 @@ part like the delayed one (the "full discretization" variant, Ding et al. 2010, 
 the exponent equal to the modal Λ: the step data are diagonal e^{λΔt} and two scalar integrals, once
 per speed for all depths, and unrolled they reduce to 2×2 Markov blocks Re(C Λⁿ G); each step is then
 one small product and a 2×2 solve. Same O(Δt²) convergence as first-order SD; equal to the exponent-
-with-cut SD (the 1-2 DOF module) in the limit (test_multimode_sd.py); Richardson on m and m/2.
+with-cut SD (the 1-2 DOF module) in the limit (test_semidiscretization.py); Richardson on m and m/2.
 
 The discrete state is X = [modal states (real and imaginary parts), q(t_j − τ), j = 0…m]; the
 monodromy Φ maps X over one period, stability is ρ(Φ) < 1. Speeds are batched: one (S, D, D) stack
@@ -38,7 +38,7 @@ KINDS = ("hopf", "flip", "fold", "none")
 
 
 # ---------------- public API ----------------
-FRAGILE_TOL = 0.002  # |ρ − 1| below which a limit is called fragile (issue 15)
+FRAGILE_TOL = 0.002  # |ρ − 1| below which a limit is called fragile (docs/stability.md)
 
 
 @dataclass(frozen=True)

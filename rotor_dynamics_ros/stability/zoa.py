@@ -1,7 +1,8 @@
 """Milling chatter stability from a tool-point FRF: the Budak–Altintas zero-order solution (ZOA).
 
 Method: Budak & Altintas (1998), ASME J. Dyn. Syst. Meas. Control 120:22–36, as used in §3.2 of
-Özşahin, Özgüven & Budak (2014). Notation follows ../shared/notes/chatter.md.
+Özşahin, Özgüven & Budak (2014). Notation as in docs/stability.md: immersion angles φst, φex, the
+averaged directional coefficients αxx, αxy, αyx, αyy, the oriented FRF Φ0 = [α][Φ].
 
 Frames. The FRF ``H`` comes in the model (machine) frame: right-handed, z along the tool toward its tip,
 spin Ω > 0 about +z. ``feed_angle_deg`` is the angle of the feed direction from the machine x axis,
