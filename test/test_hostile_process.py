@@ -78,6 +78,7 @@ def test_bad_tools(node):
     assert values["tool_id"] == "T1" and node.alive() and node.peak_mb() < PEAK_MB, node.peak_mb()
 
 
+@pytest.mark.timeout(300)  # its answer may take 180 s (its own deadline) on a loaded machine
 def test_settings_that_together_exhaust_memory(ros_context, tmp_path):
     """Item 10: frequency_step_hz 0.25 with frequency_max_hz 50 000 and boundary_points 100 000 (each in
     its range) reached 4 GB with nothing answered for 110 s; at the default speed range they are refused

@@ -261,6 +261,7 @@ def test_parameter_updates_are_accepted_or_rejected(rig):
     assert spin_until(lambda: probe.depth[-1].recommended_depth_m == pytest.approx(expected, rel=1e-12))
 
 
+@pytest.mark.timeout(360)  # 75 s measured on the loaded 2-core machine: several cold boundaries
 def test_robust_parameters_at_run_time(rig):
     """speed_band (robust on by default) and parameter_ranges: checked when set, in force at once, and
     what the node publishes is what the pipeline computes offline with the same settings."""

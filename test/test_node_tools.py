@@ -45,6 +45,7 @@ def _answered(rig, depth, frf, rpm, tool_id):
                           and any(m.spindle_speed_rpm == rpm and m.tool_id == tool_id for m in frf), 60.0)
 
 
+@pytest.mark.timeout(240)  # 31 s measured on the loaded machine; its own deadlines add up to 150 s
 def test_tool_number_selects_the_library_tool_and_another_holder_is_answered(shop):
     rig, speed, tool, depth, frf, model = shop
     rpm = 21000.0
@@ -98,6 +99,7 @@ def test_a_never_computed_tool_is_answered_first_from_its_frf_then_in_full(shop)
                                                      rel=1e-12)
 
 
+@pytest.mark.timeout(480)  # its own deadlines add up to 460 s (two node lives, a prepared boundary)
 def test_a_prepared_tool_is_computed_next_and_a_restart_reads_the_store(ros_context, tmp_path, monkeypatch):
     """tool_prepare moves a tool to the front of the background queue: T9, last in the library, is
     computed before T5 and T7. A second node on the same ROS_HOME then reads every boundary from it."""

@@ -6,7 +6,8 @@ tests then source the generated install/local_setup.sh, as a ROS user would, and
 executable the way `ros2 run PKG EXE` does: `<get_package_prefix(PKG)>/lib/PKG/EXE`. There is no
 ros2 CLI on PyPI, so that lookup is reproduced here.
 
-This is the slowest test of the suite (a real CMake build of the interface package, ~20 s).
+This is the slowest test of the suite (a real CMake build of the interface package, ~20 s on an idle
+machine, over 120 s on a loaded one).
 """
 from __future__ import annotations
 
@@ -28,6 +29,9 @@ VENV_BIN = Path(sys.executable).parent
 VENV = VENV_BIN.parent
 PKG = "rotor_dynamics_ros"
 MSGS = "rotor_dynamics_msgs"
+# The colcon build (module fixture, charged to the first test) took > 120 s on the loaded 2-core
+# machine; its own subprocess timeout (600 s) fires first.
+pytestmark = pytest.mark.timeout(720)
 # Console scripts (docs/design.md, entry points), and the module that provides each.
 EXECUTABLES = {
     "rotor-dynamics": "rotor_dynamics_ros/cli/main.py",

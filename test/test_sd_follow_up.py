@@ -34,6 +34,7 @@ def _gone(pid: int) -> bool:
         return True
 
 
+@pytest.mark.timeout(480)  # the child's SD boundary: minutes on a loaded machine (its deadlines: 120 + 300 s)
 def test_the_node_answers_with_the_sd_boundary_once_the_follow_up_delivers_it(ros_context, tmp_path):
     """stability_method auto on the default low-immersion cut: the ZOA answers first, then the child's SD
     boundary replaces it, and the depth at 18 050 rpm is the issue's SD limit, not the ZOA's. (It was
