@@ -13,9 +13,10 @@ PKG    := rotor_dynamics_ros
 # .ci/run reads pytest's own exit status from here (make itself only ever exits 0 or 2).
 PYTEST_EXIT_FILE ?= $(BUILD)/pytest-exit-status
 PYTEST_ARGS ?= test
-# Always part of `make test`: every skip with its reason, and the 30 slowest tests (pytest.ini has the
+# Always part of `make test`: every failure, error and skip with its reason (-rfEs; -rs alone would
+# drop the failures from the summary), and the 30 slowest tests (pytest.ini has the
 # rest: markers, per-test timeout).
-PYTEST_OPTS := -rs --durations=30
+PYTEST_OPTS := -rfEs --durations=30
 
 STAMP_VENV := $(VENV)/.rdr-venv.stamp
 STAMP_DEPS := $(VENV)/.rdr-deps.stamp
