@@ -121,7 +121,7 @@ def _dds_round_trip(domain: int, timeout_s: float = DDS_CHECK_S) -> str | None:
         return f"cannot import rclpy or the interface package rotor_dynamics_msgs ({err}); run `make setup`"
     qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
     ping, pong = (f"/rotor_dynamics_test_{os.getpid()}/dds_{what}" for what in ("ping", "pong"))
-    contexts, executors = [], []
+    contexts, executors, nodes = [], [], []
     try:
         for _ in range(2):
             ctx = Context()
@@ -130,6 +130,7 @@ def _dds_round_trip(domain: int, timeout_s: float = DDS_CHECK_S) -> str | None:
             executors.append(SingleThreadedExecutor(context=ctx))
         asker = rclpy.create_node("dds_check_asker", context=contexts[0])
         echo = rclpy.create_node("dds_check_echo", context=contexts[1])
+        nodes += [asker, echo]
         executors[0].add_node(asker)
         executors[1].add_node(echo)
         replies = []
@@ -155,6 +156,8 @@ def _dds_round_trip(domain: int, timeout_s: float = DDS_CHECK_S) -> str | None:
     finally:
         for ex in executors:
             ex.shutdown()
+        for node in nodes:  # before the contexts: left alive, they broke a later test's delivery from
+            node.destroy_node()  # another process (test_replay's executable test received nothing)
         for ctx in contexts:
             if ctx.ok():
                 rclpy.shutdown(context=ctx)

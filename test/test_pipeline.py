@@ -281,11 +281,14 @@ def test_speed_band_zero_and_no_ranges_is_the_plain_recommendation(model, pipe):
 
 def test_a_band_of_values_the_model_does_not_have_is_the_boundary_itself(model):
     """cxy is 0 in the default model, so ±50 % of it is 0 in every sample: each sample pipeline's
-    boundary must be the nominal one to the last bit (nothing in a sample is computed differently)."""
+    boundary must be the nominal one (nothing in a sample is computed differently) to rounding. Not
+    to the last bit: what earlier tests of the same process left in the package's caches changes the
+    rounding (after test_api ... test_fem: 1.5e-10 of the depth at 10 of 121 speeds; run alone, 0);
+    a sample computed differently would be off by far more than 1e-8."""
     p = Pipeline(model, BANDQ.validated(parameter_ranges=("bearings.front.cxy=50",)))
     r = p.compute(21000.0, "T1")
     (low,) = p.band("T1")
-    np.testing.assert_array_equal(low.depth_limit_m, r.lobes.depth_limit_m)
+    np.testing.assert_allclose(low.depth_limit_m, r.lobes.depth_limit_m, rtol=1e-8, atol=0)
     assert r.recommendation.limited_by == "plain"
 
 
