@@ -1,4 +1,4 @@
-"""Fuzzing at scale (issue 14): the hypothesis targets of test/fuzz_targets.py (model parser, YAML
+"""Fuzzing at scale: the hypothesis targets of test/fuzz_targets.py (model parser, YAML
 loader, FRF readers, ToolChange conversion, parameter checks), >= 10 000 generated cases in all.
 Prints a table and writes bench/results/fuzz.json.
 
@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import sys
 import time
@@ -20,6 +21,8 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT), str(ROOT / "test")]
+# hypothesis's caches (constants, unicode tables) under build/, not ./.hypothesis (as test/conftest.py)
+os.environ.setdefault("HYPOTHESIS_STORAGE_DIRECTORY", str(ROOT / "build" / "hypothesis"))
 
 from hypothesis import HealthCheck, given, seed, settings  # noqa: E402
 
