@@ -17,7 +17,7 @@ What counts as a reference, and when it resolves:
    module nor a class (what follows is an instance's). For a test or bench module (read, not
    imported) the second part must be a top-level name of that file.
    A first part that names nothing of the above but has an underscore is taken for a module that is
-   gone (`stability_grid.refine_for_lobes`) and does not resolve. Other dotted words (`e.g.`, `self.x`,
+   gone (the lobe grid's module before it was renamed frequency_grid, say) and does not resolve. Other dotted words (`e.g.`, `self.x`,
    `frf.H`), file names with another extension (`bench_sd.json`), field paths with an index as error
    messages quote them (`tool_change.segments[1].length`) and calibration parameter paths of the
    shipped model (`bearings.front.kx`, calibration.parameters.known_paths) are not module references.
