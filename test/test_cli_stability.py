@@ -139,6 +139,7 @@ def test_bad_frf_files_are_clear_errors(tmp_path, capsys):
     assert "either MODEL.yaml --tool ID or --frf FILE" in capsys.readouterr().err
 
 
+@pytest.mark.timeout(300)  # 62 s measured at load average 6 on the 2-core machine
 def test_model_input_shows_rotating_and_idle(tmp_path, capsys):
     out = tmp_path / "t1.csv"
     rc = main(["lobes", str(DEFAULT_MODEL_PATH), "--tool", "T1", "--speed-min", "18000", "--speed-max", "22000",

@@ -305,6 +305,7 @@ def test_a_parameter_band_lowers_the_robust_depth(model):
     assert banded.band("T9") == ()  # unknown: no band, no error
 
 
+@pytest.mark.timeout(300)  # 45 s measured at load average 6 on the 2-core machine
 def test_an_sd_answer_takes_the_speed_band_as_a_zoa_one_does():
     """The SD answer once read the plain limit only (speed_band ignored): up to 13 % deeper than the
     smallest limit over speed·(1 ± δ). Expected here: that minimum read off the SD boundary on a fine

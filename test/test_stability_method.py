@@ -45,6 +45,7 @@ def _depth(npz, speed, capsys):
     return json.loads(capsys.readouterr().out)
 
 
+@pytest.mark.timeout(300)  # 58 s measured at load average 6 on the 2-core machine
 def test_depth_frf_auto_is_safe_against_semi_discretization(idle_npz, reference, capsys):
     """The CLI's SD (a fit of the 0.02 Hz FRF, default steps) against the reference (a fit of the
     0.5 Hz FRF, 4x the steps) within the 1 % docs/stability.md claims for fits from 0.5 and 0.02 Hz
