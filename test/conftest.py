@@ -7,8 +7,8 @@ The rules (they make a broken environment fail the run instead of thinning it):
   rotor_dynamics_msgs. A skipped `dds` or `messages` test is reported as a failure, and so is a
   module skipped as a whole at collection (its tests cannot be told apart): an incomplete message
   build or a missing rclpy must not pass as "N passed, M skipped".
-- Before the first test, if any `dds` test was collected, a message goes from one DDS participant to
-  another on this session's domain id and back (`_dds_round_trip`); if it does not, the run stops
+- Before the first test, if any `dds` test was collected, a message goes from one process to another
+  over DDS on this session's domain id and back (`_dds_round_trip`); if it does not, the run stops
   with what failed, instead of every DDS test waiting out its own timeout.
 - Hypothesis runs under the profile "rotor_dynamics": derandomized (the same cases every run), no
   example database, deadline off (a loaded machine is not a failure); its other files go to
@@ -108,59 +108,76 @@ def pytest_make_collect_report(collector):
 
 
 # ---------------------------------------------------------------- DDS works at all
+# Each side in a process of its own (as the node tests' processes are): DDS participants in one process
+# may deliver to each other without the transports, and one the test process made and shut down broke
+# a later test's delivery from another process (test_replay's executable test received nothing).
+_DDS_SIDE = r"""
+import sys, time
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rotor_dynamics_msgs.msg import ToolChange
+
+role, domain, ping, pong, timeout_s = sys.argv[1], int(sys.argv[2]), sys.argv[3], sys.argv[4], float(sys.argv[5])
+qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+ctx = Context()
+rclpy.init(context=ctx, domain_id=domain)
+node = rclpy.create_node(f"dds_check_{role}", context=ctx)
+ex = SingleThreadedExecutor(context=ctx)
+ex.add_node(node)
+if role == "echo":
+    back = node.create_publisher(ToolChange, pong, qos)
+    node.create_subscription(ToolChange, ping, lambda m: back.publish(ToolChange(tool_id=m.tool_id)), qos)
+    end = time.monotonic() + timeout_s
+    while time.monotonic() < end:
+        ex.spin_once(timeout_sec=0.05)
+else:
+    replies = []
+    node.create_subscription(ToolChange, pong, replies.append, qos)
+    out = node.create_publisher(ToolChange, ping, qos)
+    end, sent = time.monotonic() + timeout_s, -1.0
+    while not replies and time.monotonic() < end:
+        if time.monotonic() - sent > 0.5:  # until discovery has matched both ways
+            out.publish(ToolChange(tool_id="dds-check"))
+            sent = time.monotonic()
+        ex.spin_once(timeout_sec=0.02)
+    if not replies:
+        print(f"no echo within {timeout_s:.0f} s (the publisher matched {out.get_subscription_count()} "
+              f"subscriber(s) on {ping})", flush=True)
+    elif replies[0].tool_id != "dds-check":
+        print(f"the echo came back as {replies[0].tool_id!r}", flush=True)
+    else:
+        print("ok", flush=True)
+ex.shutdown()
+node.destroy_node()
+rclpy.shutdown(context=ctx)
+"""
+
+
 def _dds_round_trip(domain: int, timeout_s: float = DDS_CHECK_S) -> str | None:
-    """None if a ToolChange published by one DDS participant (its own rclpy Context) on `domain`
-    reached a subscriber of another and its echo came back; otherwise what went wrong."""
-    try:
-        import rclpy
-        from rclpy.context import Context
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.qos import QoSProfile, ReliabilityPolicy
-        from rotor_dynamics_msgs.msg import ToolChange
-    except ImportError as err:
-        return f"cannot import rclpy or the interface package rotor_dynamics_msgs ({err}); run `make setup`"
-    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    """None if a ToolChange published by one process on `domain` reached a subscriber in another
+    and its echo came back; otherwise what went wrong."""
+    import subprocess
+    import sys
+
     ping, pong = (f"/rotor_dynamics_test_{os.getpid()}/dds_{what}" for what in ("ping", "pong"))
-    contexts, executors, nodes = [], [], []
+    args = [str(domain), ping, pong, str(timeout_s)]
+    echo = subprocess.Popen([sys.executable, "-c", _DDS_SIDE, "echo", *args], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
     try:
-        for _ in range(2):
-            ctx = Context()
-            rclpy.init(context=ctx, domain_id=domain)
-            contexts.append(ctx)
-            executors.append(SingleThreadedExecutor(context=ctx))
-        asker = rclpy.create_node("dds_check_asker", context=contexts[0])
-        echo = rclpy.create_node("dds_check_echo", context=contexts[1])
-        nodes += [asker, echo]
-        executors[0].add_node(asker)
-        executors[1].add_node(echo)
-        replies = []
-        back = echo.create_publisher(ToolChange, pong, qos)
-        echo.create_subscription(ToolChange, ping, lambda m: back.publish(ToolChange(tool_id=m.tool_id)), qos)
-        asker.create_subscription(ToolChange, pong, replies.append, qos)
-        out = asker.create_publisher(ToolChange, ping, qos)
-        end, sent = time.monotonic() + timeout_s, -1.0
-        while not replies and time.monotonic() < end:
-            if time.monotonic() - sent > 0.5:  # until discovery has matched both ways
-                out.publish(ToolChange(tool_id="dds-check"))
-                sent = time.monotonic()
-            for ex in executors:
-                ex.spin_once(timeout_sec=0.02)
-        if not replies:
-            return (f"no echo within {timeout_s:.0f} s (publisher matched {out.get_subscription_count()} "
-                    f"subscriber(s) on {ping}, the echo {back.get_subscription_count()} on {pong})")
-        if replies[0].tool_id != "dds-check":
-            return f"the echo came back as {replies[0].tool_id!r}"
-        return None
-    except Exception as err:  # noqa: BLE001 - whatever rclpy raises is the message
-        return f"{type(err).__name__}: {err}"
+        asker = subprocess.run([sys.executable, "-c", _DDS_SIDE, "ask", *args], capture_output=True, text=True,
+                               timeout=timeout_s + 60.0)
+    except subprocess.TimeoutExpired:
+        return f"the asking process did not end within {timeout_s + 60.0:.0f} s"
     finally:
-        for ex in executors:
-            ex.shutdown()
-        for node in nodes:  # before the contexts: left alive, they broke a later test's delivery from
-            node.destroy_node()  # another process (test_replay's executable test received nothing)
-        for ctx in contexts:
-            if ctx.ok():
-                rclpy.shutdown(context=ctx)
+        echo.kill()
+        _, echo_err = echo.communicate(timeout=30)
+    answer = asker.stdout.strip().splitlines()[-1:] or [""]
+    if asker.returncode != 0 or answer[0] != "ok":
+        err = (asker.stderr.strip() or echo_err.strip())[-1500:]
+        return f"{answer[0] or f'the asking process exited {asker.returncode}'}{': ' + err if err else ''}"
+    return None
 
 
 def pytest_collection_finish(session):
