@@ -107,7 +107,7 @@ def test_in_range_depth_matches_the_zoa_of_the_frf_at_that_very_speed(pipe, mode
     interpolation measured at most 3.1 % on this model (docs/node.md), so 5 % is the tolerance where
     the boundary is continuous; across a jump (a lobe ending within one grid step) the node must err
     on the safe side, never above the exact value by more than that. Both use lobes refined in
-    frequency (stability_grid.refine_for_lobes; the fine-grid reference is checked further below)."""
+    frequency (frequency_grid.refine_for_lobes; the fine-grid reference is checked further below)."""
     cutting = pipe.cutting_conditions(tool)
     fresh = Assembly(model, cache_size=1)
     h = (QUICK.speed_max_rpm - QUICK.speed_min_rpm) / (QUICK.boundary_points - 1)
@@ -282,11 +282,14 @@ def test_speed_band_zero_and_no_ranges_is_the_plain_recommendation(model, pipe):
 
 def test_a_band_of_values_the_model_does_not_have_is_the_boundary_itself(model):
     """cxy is 0 in the default model, so ±50 % of it is 0 in every sample: each sample pipeline's
-    boundary must be the nominal one to the last bit (nothing in a sample is computed differently)."""
+    boundary must be the nominal one (nothing in a sample is computed differently) to rounding. Not
+    to the last bit: what earlier tests of the same process left in the package's caches changes the
+    rounding (after test_api ... test_fem: 1.5e-10 of the depth at 10 of 121 speeds; run alone, 0);
+    a sample computed differently would be off by far more than 1e-8."""
     p = Pipeline(model, BANDQ.validated(parameter_ranges=("bearings.front.cxy=50",)))
     r = p.compute(21000.0, "T1")
     (low,) = p.band("T1")
-    np.testing.assert_array_equal(low.depth_limit_m, r.lobes.depth_limit_m)
+    np.testing.assert_allclose(low.depth_limit_m, r.lobes.depth_limit_m, rtol=1e-8, atol=0)
     assert r.recommendation.limited_by == "plain"
 
 
@@ -303,6 +306,7 @@ def test_a_parameter_band_lowers_the_robust_depth(model):
     assert banded.band("T9") == ()  # unknown: no band, no error
 
 
+@pytest.mark.timeout(300)  # 45 s measured at load average 6 on the 2-core machine
 def test_an_sd_answer_takes_the_speed_band_as_a_zoa_one_does():
     """The SD answer once read the plain limit only (speed_band ignored): up to 13 % deeper than the
     smallest limit over speed·(1 ± δ). Expected here: that minimum read off the SD boundary on a fine
