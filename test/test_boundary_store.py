@@ -71,6 +71,7 @@ def test_a_restart_reads_the_boundary_instead_of_computing_it(tmp_path):
     assert BoundaryStore(tmp_path).load(path.stem) is not None
 
 
+@pytest.mark.timeout(300)  # two boundaries and the SD's fits
 def test_a_restart_reads_the_sd_boundary_too(tmp_path):
     """Where the delay equation answers (auto, the default interrupted cut) its boundary is stored beside
     the zero-order one, and a restart reads both: the same answer, nothing computed."""

@@ -41,6 +41,7 @@ def _probe(ros_context):
     return probe, recs, diag, speed, tool
 
 
+@pytest.mark.timeout(600)  # two tools' first and full answers, each waited for up to 180 s
 def test_every_answer_on_an_interrupted_cut_is_sd_the_first_included(ros_context, tmp_path):
     probe, recs, diag, speed, tool = _probe(ros_context)
     rig = NodeRig(ros_context, probe, record_directory=str(tmp_path / "sessions"), **NARROW)
@@ -85,6 +86,7 @@ def test_every_answer_on_an_interrupted_cut_is_sd_the_first_included(ros_context
     assert len(methods) >= 3 and set(methods) == {"sd"}, methods
 
 
+@pytest.mark.timeout(300)  # waits up to 210 s
 def test_no_sd_depth_is_nan_with_an_error_naming_the_cause(ros_context, tmp_path):
     """Below 500 rev/min the SD steps would need to resolve hundreds of mode periods per cut: no depth is
     computed there, and the node says so instead of falling back to the zero-order depth."""
@@ -103,6 +105,7 @@ def test_no_sd_depth_is_nan_with_an_error_naming_the_cause(ros_context, tmp_path
         probe.destroy_node()
 
 
+@pytest.mark.timeout(300)  # a modal fit and 41 speeds of the reference search
 def test_the_first_answer_is_the_sd_window_minimum_of_the_fit_at_the_speed():
     """Pipeline level: the first answer's robust depth is the smallest SD limit over n(1 ± speed_band)
     of the fit of the FRF at n, as the readable reference search computes it on its own."""
