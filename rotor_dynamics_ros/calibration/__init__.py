@@ -5,6 +5,9 @@ file with the user's comments and layout kept (docs/calibration.md).
     result = calibrate(model, ["tap_T1.uff"], tool="T1")     # kx, ky, cx, cy of every bearing
     result.write_model("calibrated.yaml"); result.to_json("report.json"); result.plot("fit.png")
 
+A fit that ends above POOR_FIT_RMS × the noise is not written (write_model raises PoorFitError) unless
+accepted; result.quality() says what was found and what to try.
+
 and the stability band that this uncertainty (or user ranges) gives (uncertainty.py).
 
 The fit itself (fitting.py) loads on first use: the node reads parameter ranges at start-up, and the
@@ -15,12 +18,12 @@ import importlib
 from .measurement import Measurement, MeasurementError, read_measurement, resonances
 from .parameters import (Parameter, ParameterError, default_paths, get_values, known_paths, parameter, parameters,
                          set_values)
-from .result import CalibrationResult
+from .result import POOR_FIT_RMS, CalibrationError, CalibrationResult, PoorFitError
 from .uncertainty import BoundaryBand, ParameterBand, boundary_band, parse_parameter_ranges
 
-_FITTING = ("CalibrationError", "as_measurements", "calibrate")
+_FITTING = ("as_measurements", "calibrate")
 
-__all__ = sorted(["BoundaryBand", "CalibrationResult", "Measurement", "ParameterBand", "boundary_band",
+__all__ = sorted(["BoundaryBand", "CalibrationError", "CalibrationResult", "POOR_FIT_RMS", "PoorFitError", "Measurement", "ParameterBand", "boundary_band",
                   "parse_parameter_ranges", "MeasurementError", "Parameter", "ParameterError", "default_paths",
                   "get_values", "known_paths", "parameter", "parameters", "read_measurement", "resonances",
                   "set_values", *_FITTING])

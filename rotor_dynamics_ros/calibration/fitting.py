@@ -1,4 +1,4 @@
-"""Calibrate model parameters to measured tool-tip FRFs (issue 10, part 1).
+"""Calibrate model parameters to measured tool-tip FRFs.
 
 Residual. For each measured entry and frequency in the band, r = w · ln(H_model / H_meas), split
 into its real part (the log-magnitude error) and imaginary part (the phase error, rad). A log
@@ -10,14 +10,20 @@ impact test (low frequencies, anti-resonances) counts for little. Missing entrie
 
 Search (search.py). Parameters are fitted as ln|value| (they keep their sign), within
 start · bounds_factor^±1 (default ×10 for a stiffness and the loss factor, ×1000 for a damping
-coefficient). A pre-scan of one common factor for the stiffnesses and one for the damping values
-finds the right decade; a scrambled Sobol multi-start over the stiffnesses, scored on a thinned
-grid, and a race of the best few short scipy.optimize.least_squares runs find the right basin; a
-Levenberg–Marquardt polish on the full grid finishes. Refined from the start alone, a factor-2
-error in the bearings settles with a bearing mode matched to the wrong measured peak
-(test_a_single_start_locks_onto_the_wrong_minimum); the race does not. When only bearing values are
-fitted, the free–free rotor is reduced once to its bearing DOFs (assembly/bearing_reduction.py) and
-each model evaluation is one small solve per frequency; otherwise each is an Assembly.
+coefficient). The values that interact are searched together and apart from the rest: at an idle
+tap test with bearings without cross terms the x values (Hxx) and the y values (Hyy) are two
+problems of half the size (structure.py). Each block is started from the data: the measured
+resonances of its entry, and the stiffnesses whose (undamped) model modes sit at them, found from a
+few model evaluations at the peak frequencies (mode_matching.py); with a pre-scan of common
+factors and a Sobol set over its stiffness box, these candidates race a few least-squares steps on
+a grid of a few hundred frequencies, dense near every measured peak. A Levenberg–Marquardt polish
+on the full grid fits every value to every measurement (tests at speed too); an entry left above
+GLOBAL_STAGE_RMS × the noise sends its block to differential evolution over its whole box, and
+the polish is repeated. Refined from the start alone, catalogue values settle with a mode matched
+to the wrong measured peak or damped out of sight (test_a_single_start_locks_onto_the_wrong_minimum).
+When only bearing values are fitted, the free–free rotor is reduced once per speed and grid to its
+bearing DOFs (assembly/bearing_reduction.py) and each model evaluation is one small solve per
+frequency; otherwise each is an Assembly.
 
 Uncertainty. At the optimum, Cov(ln p) = s² (JᵀJ)⁻¹ with s² = Σr²/(m − p) (J by finite differences
 on the full grid, inverted through its SVD). A parameter is flagged as not identifiable when its
@@ -37,15 +43,13 @@ from scipy.ndimage import median_filter
 from ..assembly import Assembly
 from ..io import MeasuredFrf
 from .measurement import ENTRIES, Measurement, MeasurementError, from_frf, read_measurement, resonances
+from .mode_matching import matchable, mode_matching_seeds, peak_indexes, undamped
 from .parameters import ParameterError, get_values, parameters as _parameters, set_values
-from .result import CalibrationResult, FitData
-from .search import multistart, polish, scale_prescan
+from .result import CalibrationError, CalibrationResult, FitData
+from .search import evolve, polish, race_grid, search_block
+from .structure import blocks as _blocks
 
 __all__ = ["CalibrationError", "calibrate", "as_measurements"]
-
-
-class CalibrationError(ValueError):
-    """A calibration that cannot be done or did not converge; the message names the file or parameter."""
 
 
 def as_measurements(measurements, tool_id: str) -> list:
@@ -93,7 +97,8 @@ class _Data:
                                    f"{hi or 'the end'} Hz (the band); at least 10 are needed")
         self.m, self.f = m, m.frequency_hz[keep]
         self.entries = []
-        peaks = 0
+        self.peaks = {}  # direct entry -> indexes of its measured resonances in the band
+        has_peak = False
         for e in m.present:
             i, j = ENTRIES[e]
             Hd = m.H[keep, i, j]
@@ -101,35 +106,36 @@ class _Data:
                 raise MeasurementError(f"{m.source}: {e} is exactly 0 at some frequencies in the band")
             w = 1.0 / _log_noise(Hd) if weights == "auto" else np.ones(Hd.size)
             self.entries.append((e, i, j, Hd, w))
-            peaks += len(resonances(self.f, Hd)) if e in ("Hxx", "Hyy") else 0
-        if not peaks:
+            if e in ("Hxx", "Hyy"):
+                self.peaks[e] = peak_indexes(self.f, Hd)
+                has_peak = has_peak or resonances(self.f, Hd).size > 0
+        if not has_peak:
             raise MeasurementError(f"{m.source}: no resonance between {self.f[0]:.6g} and {self.f[-1]:.6g} Hz "
                                    f"(no peak of |Hxx| or |Hyy| rises ×2 above its surroundings); "
                                    f"check the file or widen the band")
 
-    def thinned(self, points: int):
-        step = max(1, self.f.size // points)
-        return np.arange(0, self.f.size, step)
-
 
 class _Problem:
-    """Model evaluations and residuals for one grid selection (full or thinned)."""
+    """Model evaluations and residuals of ``params`` for one grid selection per measurement (sel:
+    indexes into each one's band grid; None = all of it) and the measured entries ``entries`` (None:
+    every entry each measurement has)."""
 
-    def __init__(self, model, tool, params, signs, data, method, sel=None, reductions=None, reduce=True):
+    def __init__(self, model, tool, params, signs, data, method, sel=None, reductions=None, reduce=True,
+                 entries=None):
         self.model, self.tool, self.params, self.signs = model, tool, params, signs
         self.data, self.method = data, method
         self.sel = [np.arange(d.f.size) if sel is None else sel[k] for k, d in enumerate(data)]
+        self.entries = [[x for x in d.entries if entries is None or x[0] in entries] for d in data]
         self.nfev = 0
         self.fast = reduce and all(p.bearing_only for p in params)
         if self.fast:
             rot = any(p.rotational for p in params)
-            self._red = {} if reductions is None else reductions  # shared with a re-fit on the same grid
-            for d, s in zip(data, self.sel):
-                key = (d.m.speed_rpm, d.f[s].tobytes())
+            self._red = {} if reductions is None else reductions  # shared by the problems of one calibration
+            self._keys = [(d.m.speed_rpm, d.f[s].tobytes(), rot) for d, s in zip(data, self.sel)]
+            for d, s, key in zip(data, self.sel, self._keys):
                 if key not in self._red:
                     self._red[key] = Assembly(model).bearing_reduction(tool, d.m.speed_rpm, d.f[s], method,
                                                                        rotational=rot or None)
-            self._keys = [(d.m.speed_rpm, d.f[s].tobytes()) for d, s in zip(data, self.sel)]
 
     def values(self, theta):
         return self.signs * np.exp(theta)
@@ -146,14 +152,24 @@ class _Problem:
 
     def residual(self, theta) -> np.ndarray:
         out = []
-        for d, s, H in zip(self.data, self.sel, self.frfs(theta)):
-            for _, i, j, Hd, w in d.entries:
+        for entries, s, H in zip(self.entries, self.sel, self.frfs(theta)):
+            for _, i, j, Hd, w in entries:
                 z = w[s] * np.log(H[:, i, j] / Hd[s])
                 out += [z.real, z.imag]
         r = np.concatenate(out)
         if not np.all(np.isfinite(r)):
             raise CalibrationError(f"model evaluation gave non-finite FRF values at {self._describe(theta)}")
         return r
+
+    def entry_rms(self, r) -> dict:
+        """{(measurement index, entry name): rms} of a residual vector ``r`` of this problem."""
+        out, at = {}, 0
+        for k, (entries, s) in enumerate(zip(self.entries, self.sel)):
+            for e, *_ in entries:
+                m = 2 * s.size
+                out[k, e] = float(np.sqrt(np.mean(r[at:at + m] ** 2)))
+                at += m
+        return out
 
     def _describe(self, theta):
         return ", ".join(f"{p.path}={v:.4g}" for p, v in zip(self.params, self.values(theta)))
@@ -197,9 +213,84 @@ def _reasons(params, se, corr, flags, at_bound, theta, lb, ub, max_rel_error) ->
     return out
 
 
+# A fitted entry whose weighted residual stays above this rms (1 = the noise) after the least squares
+# calls for the global stage (differential evolution) on its block: 1.5 × the noise is what a fit
+# must reach (bench/bench_calibrate.py).
+GLOBAL_STAGE_RMS = 1.1
+
+
+def _rms(r) -> float:
+    return float(np.sqrt(np.mean(np.asarray(r) ** 2)))
+
+
+def _seeds(model, tool, params, signs, data, blk, method, reduce, lb, ub, stiff, problem):
+    """seeds(theta) -> starts from mode matching (mode_matching.py) at the measured peaks of the
+    block's direct entry in each of its measurements, on the undamped model; its evaluations are
+    counted on ``problem``."""
+    (entry,) = blk.entries
+    i, j = ENTRIES[entry]
+    quiet = undamped(model)  # its own reductions: another free–free rotor than the fit's
+    ks = [p for p, s in zip(params, stiff) if s]
+    at = [(d, d.peaks.get(entry, np.zeros(0, int))) for d in data]
+    peak_problems = [_Problem(quiet, tool, ks, signs[stiff], [d], method, [pk], {}, reduce, entries=blk.entries)
+                     for d, pk in at if pk.size >= len(ks)]
+
+    def seeds(theta):
+        out = []
+        for pp in peak_problems:
+            n = pp.nfev
+            out += mode_matching_seeds(lambda t: pp.frfs(t[stiff])[0][:, i, j], theta, lb, ub, stiff)
+            problem.nfev += pp.nfev - n
+        return out
+
+    return seeds
+
+
+def _block_report(blk, params, data, out) -> dict:
+    """The search of one block for the report (FitData.search)."""
+    peaks = {d.m.source: {e: [float(d.f[k]) for k in d.peaks.get(e, [])] for e in blk.entries if e in d.peaks}
+             for d in data}
+    rep = {"block": blk.label, "parameters": [params[k].path for k in blk.indices], "entries": list(blk.entries),
+           "why": blk.why, "measured_peaks_hz": peaks, "searched": out is not None, "global_stage": None}
+    if out is None:
+        rep.update(evaluations=0, seconds=0.0, why_not_searched="no measured entry that these values act on")
+        return rep
+    rep.update(candidates=out.candidates, mode_matching_seeds=out.seeds, winner=out.winner,
+               race_rms=out.rms, evaluations=out.evaluations, seconds=out.seconds)
+    return rep
+
+
+def _global_stage(fit, full, structure, race, searches, lb, ub, max_nfev, seed):
+    """Differential evolution (search.evolve) on each block whose entries the polished fit leaves
+    above GLOBAL_STAGE_RMS, from the fit and over the block's box, then the polish again; the better
+    of the two fits."""
+    er = full.entry_rms(fit.fun)
+    theta, changed = fit.x.copy(), False
+    for blk in structure:
+        problem = race.get(blk.label)
+        bad = [v for (k, e), v in er.items() if e in blk.entries and k in blk.measurements]
+        if problem is None or not bad or max(bad) <= GLOBAL_STAGE_RMS:
+            continue
+        idx = np.array(blk.indices)
+        r = problem.residual(theta[idx])
+        before = 0.5 * float(r @ r)
+        out = evolve(problem, lb[idx], ub[idx], [theta[idx]], max_nfev=max_nfev, seed=seed)
+        rep = next(r for r in searches if r["block"] == blk.label)
+        rep["global_stage"] = {"entry_rms_before": max(bad), "race_rms_before": _rms(r), "race_rms_after": out.rms,
+                               "evaluations": out.evaluations, "seconds": out.seconds}
+        rep["evaluations"] += out.evaluations
+        rep["seconds"] += out.seconds
+        if out.cost < before:
+            theta[idx], changed = out.x, True
+    if not changed:
+        return fit
+    again = polish(full, theta, lb, ub, max_nfev)
+    return again if again.success and again.cost < fit.cost else fit
+
+
 def calibrate(model, measurements, *, tool, parameters=None, band_hz=(20.0, None), bounds_factor=None,
-              start=None, method: str = "analytical", weights: str = "auto", n_starts: int = 256,
-              n_local: int = 4, thinned_points: int = 1000, max_nfev: int | None = None,
+              start=None, method: str = "analytical", weights: str = "auto", n_starts: int = 128,
+              n_local: int = 6, thinned_points: int = 300, max_nfev: int | None = None,
               max_rel_error: float = 0.2, seed: int = 0, reduce_bearings: bool = True) -> CalibrationResult:
     """Fit ``parameters`` (paths, default kx, ky, cx, cy of every bearing) of ``model`` so that its
     tool-tip FRF of ``tool`` matches ``measurements`` (see as_measurements; each at its own speed).
@@ -209,10 +300,13 @@ def calibrate(model, measurements, *, tool, parameters=None, band_hz=(20.0, None
     start / factor .. start · factor (default, and for paths a dict leaves out:
     Parameter.default_bounds_factor, ×10 for a stiffness, ×1000 for a damping); start: {path: value}
     to override the model's start values (a log-space fit needs nonzero ones); weights: "auto"
-    (1/noise of ln H, estimated) or "uniform"; n_starts Sobol points over the stiffnesses and n_local
-    refined starts on a grid thinned to ``thinned_points`` per measurement (n_local = 1: the start
-    alone is refined, without the pre-scan; search.py); max_nfev: least_squares' limit per local fit (its steps;
-    the finite-difference Jacobian's evaluations are not counted), default 100;
+    (1/noise of ln H, estimated) or "uniform"; the search (search.py) of each block of values that
+    interact (structure.py): n_starts Sobol points over its stiffnesses besides the start, the
+    pre-scan and the mode-matching starts, and a race of the n_local best of them, on a race grid of
+    ``thinned_points`` frequencies spread in ln f plus the points near each measured peak
+    (n_local = 1: the start alone is refined, with no search and no global stage);
+    max_nfev: least_squares' limit per local fit (its steps; the finite-difference Jacobian's
+    evaluations are not counted), default 100; seed: of the Sobol points and the evolution;
     max_rel_error: largest standard error of ln value for a parameter to count as identified;
     reduce_bearings: use the bearing reduction when only bearing values are fitted (False: an
     Assembly per evaluation, for comparison).
@@ -248,15 +342,35 @@ def calibrate(model, measurements, *, tool, parameters=None, band_hz=(20.0, None
     lb, ub = theta0 - np.log(bf), theta0 + np.log(bf)
     max_nfev = max_nfev or 100
 
-    coarse = _Problem(model0, tool_obj.id, params, signs, data, method, [d.thinned(thinned_points) for d in data],
-                      reduce=reduce_bearings)
     stiff = np.array([p.stiffness_like for p in params])
-    theta_scan, _ = scale_prescan(coarse, theta0, lb, ub, stiff) if n_local > 1 else (theta0, None)
-    best, start_costs = multistart(coarse, theta_scan, lb, ub, stiff if stiff.any() else ~stiff, n_starts, n_local,
-                                   max_nfev, seed)
-    full = _Problem(model0, tool_obj.id, params, signs, data, method, reduce=reduce_bearings)
+    reductions = {}  # bearing reductions, shared by every problem of this calibration
+    search_opts = dict(n_starts=n_starts, n_local=n_local, max_nfev=max_nfev, seed=seed)
+    structure = _blocks(model0, params, meas)
+    theta, searches = theta0.copy(), []
+    race = {}  # block label -> its problem on the race grid (for the global stage)
+    if n_local > 1:
+        for blk in structure:
+            if not blk.measurements:  # nothing measured that these values act on: left to the flags
+                searches.append(_block_report(blk, params, data, None))
+                continue
+            idx = np.array(blk.indices)
+            sub = [params[k] for k in idx]
+            bdata = [data[k] for k in blk.measurements]
+            sel = [race_grid(d.f, np.concatenate([d.peaks.get(e, []) for e in blk.entries]).astype(int),
+                             thinned_points) for d in bdata]
+            problem = _Problem(model0, tool_obj.id, sub, signs[idx], bdata, method, sel, reductions,
+                               reduce_bearings, entries=blk.entries)
+            seeds = _seeds(model0, tool_obj.id, sub, signs[idx], bdata, blk, method, reduce_bearings,
+                           lb[idx], ub[idx], stiff[idx], problem) if matchable(sub) and blk.label != "coupled" else None
+            out = search_block(problem, theta0[idx], lb[idx], ub[idx], stiff[idx], seeds=seeds, **search_opts)
+            theta[idx] = out.x
+            race[blk.label] = problem
+            searches.append(_block_report(blk, params, bdata, out))
+    full = _Problem(model0, tool_obj.id, params, signs, data, method, reductions=reductions, reduce=reduce_bearings)
     r0 = full.residual(theta0)
-    fit = polish(full, best.x, lb, ub, max_nfev)
+    fit = polish(full, theta, lb, ub, max_nfev)
+    if race and fit.success and max(full.entry_rms(fit.fun).values()) > GLOBAL_STAGE_RMS:
+        fit = _global_stage(fit, full, structure, race, searches, lb, ub, max_nfev, seed)
     if fit.status == 0 or not fit.success:
         raise CalibrationError(f"fit did not converge ({fit.message.strip()}) after {fit.nfev} steps of "
                                f"{', '.join(p.path for p in params)}; last: {full._describe(fit.x)}; "
@@ -291,7 +405,7 @@ def calibrate(model, measurements, *, tool, parameters=None, band_hz=(20.0, None
     calibrated = set_values(model0, params, fitted)
     if flags.any() and keep.any():  # the identified ones' errors from the re-fit
         reasons = [f"identified: ±{100 * se[k]:.3g} % (1σ)" if keep[k] else reasons[k] for k in range(len(params))]
-    evaluations = coarse.nfev + full.nfev
+    evaluations = full.nfev + sum(b["evaluations"] for b in searches)
     # the reported FRFs by Assembly itself, which also checks the reduction used in the fit
     asm = Assembly(calibrated)
     H_cal = [asm.tool_tip_frf(tool_obj.id, d.m.speed_rpm, d.f, method=method).H for d in data]
@@ -299,8 +413,8 @@ def calibrate(model, measurements, *, tool, parameters=None, band_hz=(20.0, None
     fast_err = float("nan")
     if full.fast:
         fast_err = max(float(np.max(np.abs(Hf - Hc)) / np.max(np.abs(Hc))) for Hf, Hc in zip(full.frfs(theta), H_cal))
-    fd = FitData(data=data, residual_before=r0, residual_after=r_final, start_costs=start_costs, first_pass=first,
-                 evaluations=evaluations, evaluations_thinned=coarse.nfev, fast_path=full.fast,
+    fd = FitData(data=data, residual_before=r0, residual_after=r_final, first_pass=first, search=searches,
+                 evaluations=evaluations, evaluations_thinned=evaluations - full.nfev, fast_path=full.fast,
                  seconds=time.perf_counter() - t0, band_hz=(lo, hi), method=method,
                  H_nominal=H_nom, H_calibrated=H_cal, fast_path_error=fast_err)
     std = np.where(flags, np.nan, np.abs(fitted) * se)

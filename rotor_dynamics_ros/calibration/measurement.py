@@ -83,11 +83,13 @@ def from_frf(frf, speed_rpm: float | None = None, tool: str | None = None) -> Me
     return Measurement(frf.frequency_hz, frf.H, present, float(rpm), tool if tool is not None else frf.tool_id, where)
 
 
-def read_measurement(path, speed_rpm: float | None = None, tool: str | None = None) -> Measurement:
+def read_measurement(path, speed_rpm: float | None = None, tool: str | None = None, entry=None) -> Measurement:
     """A Measurement from any file ``read_frf`` reads (UFF 58 receptance, mobility or accelerance;
-    CSV; npz), in receptance m/N. speed_rpm: overrides the file's (default: the file's, else 0);
-    tool: the tool it was measured with; an error if the file names another one."""
-    return from_frf(read_frf(os.fspath(path)), speed_rpm, tool)  # FrfFileError names the file and the field
+    CSV; npz; CutPro .frf with ``entry``), in receptance m/N. speed_rpm: overrides the file's
+    (default: the file's, else 0); tool: the tool it was measured with; an error if the file names
+    another one; entry ("xx", "yy", ...): that entry of the file alone (a CutPro file needs it)."""
+    # FrfFileError names the file and the field
+    return from_frf(read_frf(os.fspath(path), entry=entry), speed_rpm, tool)
 
 
 def resonances(frequency_hz, H_entry, min_ratio: float = 2.0, max_peaks: int = 6):
