@@ -36,9 +36,11 @@ _EXPORTS = {
     "speed_dependent_boundary": "stability", "recommend": "stability", "Lobes": "stability",
     "Boundary": "stability", "SpeedDependentBoundary": "stability", "Recommendation": "stability",
     # files
-    "read_frf": "io", "write_frf": "io", "MeasuredFrf": "io", "FrfFileError": "io",
+    "read_frf": "io", "write_frf": "io", "MeasuredFrf": "io", "FrfFileError": "io", "combine_frfs": "io",
+    "write_cutpro": "io",
     # calibration to measured FRFs
     "calibrate": "calibration", "CalibrationResult": "calibration", "CalibrationError": "calibration",
+    "PoorFitError": "calibration",
     # the stability band under model uncertainty
     "ParameterBand": "calibration", "BoundaryBand": "calibration", "stability_band": "_api",
 }

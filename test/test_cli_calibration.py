@@ -10,7 +10,8 @@ import sys
 import numpy as np
 import pytest
 
-from rotor_dynamics_ros.cli.calibration import parse_band, parse_frf_argument
+from rotor_dynamics_ros.cli.calibration import parse_band
+from rotor_dynamics_ros.cli.frf_source import parse_frf_argument
 from rotor_dynamics_ros.cli.main import main
 from rotor_dynamics_ros.fem import fem_tool_tip_frf
 from rotor_dynamics_ros.model import DEFAULT_MODEL_PATH, load_model
@@ -106,11 +107,20 @@ def test_bad_files_exit_2_naming_the_file(truth_H, tap, tmp_path, capsys):
 
 
 def test_argument_parsers(tmp_path):
-    assert parse_frf_argument("a.uff@12000") == ("a.uff", 12000.0)
-    assert parse_frf_argument("a.uff") == ("a.uff", None)
+    """--frf FILE[:ENTRY][@RPM]: the entry and the speed are optional, a file that exists is taken whole."""
+    assert parse_frf_argument("a.uff@12000") == ("a.uff", None, 12000.0)
+    assert parse_frf_argument("a.uff") == ("a.uff", None, None)
+    assert parse_frf_argument("FRFX.frf:xx") == ("FRFX.frf", "xx", None)
+    assert parse_frf_argument("FRFY.frf:Hyy@0") == ("FRFY.frf", "yy", 0.0)
+    assert parse_frf_argument(r"C:\tap\FRFX.frf:xx") == (r"C:\tap\FRFX.frf", "xx", None)  # a drive letter
+    assert parse_frf_argument(r"C:\tap\a.uff") == (r"C:\tap\a.uff", None, None)
+    assert parse_frf_argument("a.frf:zz") == ("a.frf:zz", None, None)  # no entry: read_frf names the file
     odd = tmp_path / "x@2.uff"  # an existing file whose name has an @ is a file
     odd.write_text("")
-    assert parse_frf_argument(str(odd)) == (str(odd), None)
+    assert parse_frf_argument(str(odd)) == (str(odd), None, None)
+    colon = tmp_path / "run:xx.uff"  # ... and one whose name ends in :xx
+    colon.write_text("")
+    assert parse_frf_argument(str(colon)) == (str(colon), None, None)
     assert parse_band("20:") == (20.0, None) and parse_band(":3000") == (0.0, 3000.0)
 
 

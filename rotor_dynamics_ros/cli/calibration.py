@@ -4,15 +4,18 @@ calibrated model file (docs/calibration.md).
 Only argparse is imported at the top: numpy, scipy and the calibration load when the command runs, so
 `rotor-dynamics --help` stays fast. Errors (a bad file, an unknown parameter path, a file on another
 tool, a fit that did not converge) are ValueErrors naming the file or the parameter; cli/main.py prints
-them as one line and exits with status 2.
+them as one line and exits with status 2. A fit that ends above 2 × the noise of the data
+(calibration.POOR_FIT_RMS) writes no model: the command says what it found and what to try, writes
+the report and the plot (which say so) and exits with status 3, unless --accept-poor-fit.
 """
 from __future__ import annotations
 
 import math
 import os
 
-# A fit whose weighted residual stays this far above the noise level (rms 1) has not matched the data.
-_RMS_WARNING = 2.0
+from .frf_source import FRF_HELP, parse_frf_argument
+
+EXIT_POOR_FIT = 3
 
 
 def register(subparsers) -> None:
@@ -24,9 +27,9 @@ def register(subparsers) -> None:
                     "take part). Writes the model file with only the fitted values changed.")
     p.add_argument("model", metavar="MODEL.yaml", help="the model file to start from (see docs/model.md)")
     p.add_argument("--tool", required=True, help="tool id the FRFs were measured with")
-    p.add_argument("--frf", metavar="FILE[@RPM]", action="append", required=True,
-                   help="a measured FRF, at the spindle speed RPM (default: the file's, else 0 rpm, an idle "
-                        "tap test); repeat for more files")
+    p.add_argument("--frf", metavar="FILE[:ENTRY][@RPM]", action="append", required=True,
+                   help=FRF_HELP.replace("; repeat for the files of one FRF", "") + "; @RPM: measured at that "
+                        "spindle speed (default: the file's, else 0 rpm, an idle tap test); repeat for more files")
     p.add_argument("--fit", metavar="PATH", action="append",
                    help="a parameter to fit, e.g. bearings.front.kx, holder.joint.rotational_stiffness, "
                         "tools.T1.joint.translational_stiffness, material.loss_factor; repeat "
@@ -45,21 +48,10 @@ def register(subparsers) -> None:
                    help="values, uncertainties, flags, residuals, peak errors (and the covariance that "
                         "lobes/depth --calibration use)")
     p.add_argument("--plot", metavar="FIT.png", help="measured, nominal and calibrated FRFs per entry")
+    p.add_argument("--accept-poor-fit", action="store_true",
+                   help="write the model even if the fit ends above 2x the noise of the data (without it the "
+                        "command writes no model and exits with status 3)")
     p.set_defaults(func=cmd_calibrate)
-
-
-def parse_frf_argument(text: str):
-    """'FILE' -> (FILE, None); 'FILE@RPM' -> (FILE, RPM) with RPM a finite number ≥ 0 (rev/min)."""
-    path, at, rpm = text.rpartition("@")
-    if not at or os.path.isfile(text):
-        return text, None
-    try:
-        speed = float(rpm)
-    except ValueError:
-        raise ValueError(f"--frf {text}: the speed after '@' must be a number (rev/min), got {rpm!r}") from None
-    if not (math.isfinite(speed) and speed >= 0):
-        raise ValueError(f"--frf {text}: the speed after '@' must be finite and >= 0 rev/min, got {rpm!r}")
-    return path, speed
 
 
 def parse_band(text: str):
@@ -90,20 +82,29 @@ def cmd_calibrate(args) -> int:
         raise ValueError(f"--bounds-factor: must be > 1, got {args.bounds_factor!r}")
     model = load_model(args.model)
     tool = model.tool(args.tool).id
-    measurements = [read_measurement(path, speed_rpm=rpm, tool=tool) for path, rpm in frfs]
+    measurements = [read_measurement(path, speed_rpm=rpm, tool=tool, entry=entry) for path, entry, rpm in frfs]
     result = calibrate(model, measurements, tool=tool, parameters=args.fit, band_hz=band,
                        bounds_factor=args.bounds_factor, method=args.method)
     rep = result.report()
     _print_report(rep, args, band)
-    result.write_model(args.out)
-    print(f"  calibrated model -> {args.out}")
+    quality = rep["fit_quality"]
+    write = not result.poor_fit or args.accept_poor_fit
+    if write:
+        result.write_model(args.out, accept_poor_fit=args.accept_poor_fit)
+        outcome = ("written although the fit is poor (--accept-poor-fit)" if result.poor_fit else "written")
+        print(f"  calibrated model -> {args.out}" + (" (a poor fit, accepted)" if result.poor_fit else ""))
+    else:
+        outcome = f"not written: the fit ends at {quality['rms']:.3g} x the noise (above {quality['poor_fit_rms']:g})"
+        print(f"  NOT written: {args.out} (the fit ends at {quality['rms']:.3g} times the noise of the data, above "
+              f"{quality['poor_fit_rms']:g}; --accept-poor-fit writes it anyway)")
     if args.report:
-        result.to_json(args.report)
+        result.to_json(args.report, calibrated_model={"path": args.out, "written": write, "outcome": outcome,
+                                                      "accepted_poor_fit": bool(result.poor_fit and write)})
         print(f"  report -> {args.report}")
     if args.plot:
         result.plot(args.plot)
         print(f"  plot -> {args.plot}")
-    return 0
+    return 0 if write else EXIT_POOR_FIT
 
 
 def _print_report(rep: dict, args, band) -> None:
@@ -131,7 +132,9 @@ def _print_report(rep: dict, args, band) -> None:
                 print(f"  {os.path.basename(m['source'])} {entry}: {len(worst)} peaks within {df:.2g} % in "
                       f"frequency and {dh:.2g} % in magnitude (RMS {e['rms_magnitude_error_db_calibrated']:.2g} dB, "
                       f"{e['rms_phase_error_deg_calibrated']:.2g} deg)")
-    if r["rms_after"] > _RMS_WARNING:
-        print(f"  warning: the fit leaves {r['rms_after']:.2g} times the noise of the data: the model cannot "
-              f"match it with these parameters; fit more of them (--fit), widen --bounds-factor, or check "
-              f"the model and the file")
+    q = rep["fit_quality"]
+    if q["poor"]:
+        print(f"  poor fit: {q['rms']:.3g} times the noise of the data (a calibrated model must reach "
+              f"{q['poor_fit_rms']:g}); what was found and what to try:")
+        for line in q["advice"]:
+            print(f"    - {line}")

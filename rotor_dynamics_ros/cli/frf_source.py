@@ -1,7 +1,12 @@
-"""Where `rotor-dynamics lobes | depth` take their FRFs from: a measured file, or the model per speed.
+"""Where `rotor-dynamics lobes | depth` take their FRFs from: measured files, or the model per speed;
+and how every command names a measured file (`--frf`, also for `modal-fit` and `calibrate`).
 
-A file gives one FRF for every spindle speed. The model gives one per speed, on the --fmax/--df grid
-refined where the lobes need it (stability.refine_for_lobes).
+`--frf FILE[:ENTRY][@RPM]`, repeated: ENTRY (xx, yy, xy, yx) keeps that entry of the file alone and
+is required for a CutPro .frf file, which holds one direction and does not say which (`--frf
+FRFX.frf:xx --frf FRFY.frf:yy`); @RPM is the speed of a tap test (calibrate only). The files given
+to lobes, depth and modal-fit are one FRF: their entries are joined on their common frequency axis
+(io.combine_frfs). A measured FRF gives one FRF for every spindle speed. The model gives one per
+speed, on the --fmax/--df grid refined where the lobes need it (stability.refine_for_lobes).
 """
 from __future__ import annotations
 
@@ -14,6 +19,55 @@ from ..stability import zoa as st
 from ..stability import refine_for_lobes, resolution_notes
 
 FRF_METHODS = ("analytical", "exact", "fem")
+FRF_HELP = ("a measured FRF: UFF 58 (.uff/.unv), CSV, npz, or CutPro .frf; FILE:ENTRY (xx, yy, xy, yx) takes "
+            "that entry alone (a CutPro file needs it: --frf FRFX.frf:xx --frf FRFY.frf:yy); repeat for the "
+            "files of one FRF")
+_ENTRIES = ("xx", "xy", "yx", "yy")
+
+
+def parse_frf_argument(text: str, *, allow_speed: bool = True):
+    """--frf FILE[:ENTRY][@RPM] -> (FILE, ENTRY or None, RPM or None): ENTRY among xx, xy, yx, yy (or
+    Hxx ...), RPM a finite number ≥ 0 (rev/min). A FILE that exists as written (its name may hold
+    ':' or '@') is taken whole."""
+    if os.path.isfile(text):
+        return text, None, None
+    path, speed = text, None
+    head, at, rpm = text.rpartition("@")
+    if at and allow_speed:
+        try:
+            speed = float(rpm)
+        except ValueError:
+            raise ValueError(f"--frf {text}: the speed after '@' must be a number (rev/min), got {rpm!r} "
+                             f"(the form is FILE[:ENTRY][@RPM])") from None
+        if not (math.isfinite(speed) and speed >= 0):
+            raise ValueError(f"--frf {text}: the speed after '@' must be finite and >= 0 rev/min, got {rpm!r}")
+        path = head
+    if os.path.isfile(path):
+        return path, None, speed
+    stem, colon, entry = path.rpartition(":")
+    if colon and entry.lower().removeprefix("h") in _ENTRIES:
+        return stem, entry.lower().removeprefix("h"), speed
+    return path, None, speed
+
+
+def read_frf_arguments(texts, option: str = "--frf", require=("Hxx", "Hyy")):
+    """The one FRF (io.MeasuredFrf) of the --frf FILE[:ENTRY] arguments ``texts`` (a list, or one
+    string): each file read (its ENTRY alone if given), then joined (io.combine_frfs). ValueError if
+    an entry of ``require`` is in none of them, naming the files and how to add it."""
+    from ..io import combine_frfs, read_frf
+
+    texts = [texts] if isinstance(texts, str) else list(texts)
+    parts = []
+    for t in texts:
+        path, entry, _ = parse_frf_argument(t, allow_speed=False)
+        parts.append(read_frf(path, entry=entry))
+    frf = combine_frfs(parts)
+    lacking = [e for e in require if e not in frf.entries]
+    if lacking:
+        names = ", ".join(os.path.basename(p) for p in texts)
+        raise ValueError(f"{option} {names}: no {' or '.join(lacking)}; give the file of that direction too "
+                         f"(e.g. {option} FRFY.frf:yy for a CutPro pair)")
+    return frf
 
 
 def model_frequency_grid(fmax: float, df: float, max_points: int | None = None) -> np.ndarray:
@@ -40,17 +94,15 @@ class FrfSource:
         self.tool = None
         self.workpiece = None
         if args.frf is not None:
-            from ..io import read_frf
-
             if args.tool:
                 raise ValueError("--tool: only with MODEL.yaml input")
-            self.measured = read_frf(args.frf)
+            self.measured = read_frf_arguments(args.frf)
             if self.measured.note:
                 self.notes.append(self.measured.note)
             self.notes += resolution_notes(self.measured.frequency_hz, self.measured.H)
             if args.teeth is None or args.diameter is None:
                 raise ValueError("--teeth, --diameter: required with --frf (no tool data in an FRF file)")
-            self.label = os.path.basename(args.frf)
+            self.label = " + ".join(os.path.basename(t) for t in args.frf)
         else:
             from ..model import load_model
 
@@ -65,9 +117,7 @@ class FrfSource:
             self.frequency_counts = []
             self.label = f"{self.model.name}, tool {self.tool.id}"
         if args.workpiece_frf:
-            from ..io import read_frf
-
-            self.workpiece = read_frf(args.workpiece_frf)
+            self.workpiece = read_frf_arguments(args.workpiece_frf, "--workpiece-frf")
             if self.workpiece.note:
                 self.notes.append("workpiece: " + self.workpiece.note)
 

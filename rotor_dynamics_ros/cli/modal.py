@@ -12,7 +12,7 @@ import math
 
 from ..numerics.limits import FRF_MAX_POINTS
 from .calibration import parse_band
-from .frf_source import model_frequency_grid
+from .frf_source import FRF_HELP, model_frequency_grid, read_frf_arguments
 
 
 def register(subparsers) -> None:
@@ -21,7 +21,7 @@ def register(subparsers) -> None:
         description="Fit poles and non-symmetric 2x2 residues (with residual terms and the hysteretic "
                     "background) to a measured FRF, or to the model's FRF of a tool at a speed.")
     src = p.add_mutually_exclusive_group(required=True)
-    src.add_argument("--frf", metavar="FILE", help="a measured FRF (UFF 58, CSV or npz)")
+    src.add_argument("--frf", metavar="FILE[:ENTRY]", action="append", help=FRF_HELP)
     src.add_argument("--model", metavar="MODEL.yaml", help="fit the model's FRF instead (with --tool)")
     p.add_argument("--tool", help="tool id (model input)")
     p.add_argument("--speed-rpm", type=float, default=0.0, help="spindle speed of the model FRF (default 0)")
@@ -39,12 +39,11 @@ def register(subparsers) -> None:
 def _data(args):
     """(label, frequency_hz (n,), H (n, 2, 2), entries (names present))."""
     if args.frf is not None:
-        from ..io import read_frf
-
         if args.tool:
             raise ValueError("--tool: only with --model input")
-        frf = read_frf(args.frf)
-        return args.frf, frf.frequency_hz, frf.H, tuple(e.lower().removeprefix("h") for e in frf.entries)
+        frf = read_frf_arguments(args.frf, require=())  # the entries the files hold are fitted
+        label = " + ".join(args.frf)
+        return label, frf.frequency_hz, frf.H, tuple(e.lower().removeprefix("h") for e in frf.entries)
     from .._api import tool_tip_frf
     from ..model import load_model
 

@@ -6,6 +6,7 @@ into a one-line message with exit status 2 by cli.py.
 from __future__ import annotations
 
 import math
+import os
 import time
 
 import numpy as np
@@ -26,6 +27,9 @@ def register(subparsers) -> None:
     p.add_argument("--method", choices=METHODS, default="analytical")
     p.add_argument("--out", required=True, help="output .npz (frequency_hz, H, speed_rpm, tool_id, method)")
     p.add_argument("--csv", help="also write a CSV: " + _CSV_HEADER)
+    p.add_argument("--cutpro", metavar="PREFIX",
+                   help="also write CutPro .frf files: PREFIX + X.frf (Hxx) and PREFIX + Y.frf (Hyy), receptance m/N "
+                        "(FRFX.frf, FRFY.frf for the prefix FRF; CutPro files hold no cross terms, speed or tool)")
     p.add_argument("--plot", help="also draw |H| and phase to this PNG")
     p.set_defaults(func=cmd_frf)
 
@@ -113,10 +117,18 @@ def cmd_frf(args) -> int:
              tool_id=np.str_(tool.id), method=np.str_(args.method))
     if args.csv:
         write_csv(args.csv, f, H)
+    cutpro = []
+    if args.cutpro:
+        from ..io import write_cutpro
+
+        cutpro = write_cutpro(args.cutpro, f, H)
     if args.plot:
         plot_frf(args.plot, f, H, f"{model.name}, tool {tool.id}, {args.speed_rpm:g} rpm ({args.method})")
     print(f"{args.method} FRF of {model.name} with tool {tool.id} at {args.speed_rpm:g} rpm: "
           f"{f.size} frequencies {f[0]:g}-{f[-1]:g} Hz in {elapsed:.3f} s -> {args.out}")
+    if cutpro:
+        print(f"  CutPro files (Hxx, Hyy; read back with --frf {os.path.basename(cutpro[0])}:xx "
+              f"--frf {os.path.basename(cutpro[1])}:yy) -> {', '.join(cutpro)}")
     from ..numerics.peaks import frf_peaks
 
     for label, i in (("x", 0), ("y", 1)):

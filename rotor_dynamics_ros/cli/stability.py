@@ -20,7 +20,7 @@ from ..stability import method as st_method
 from ..stability import band_on_sd, sd_boundary_from_frf, speed_dependent_sd
 from ..stability.robust import DEFAULT_SPEED_BAND
 from . import stability_band as band_cli
-from .frf_source import FRF_METHODS, FrfSource
+from .frf_source import FRF_HELP, FRF_METHODS, FrfSource
 
 BOUNDARY_HEADER = st.BOUNDARY_CSV_HEADER
 STABILITY_METHODS = ("auto", "zoa", "sd")
@@ -64,8 +64,9 @@ def register(subparsers) -> None:
 def _common(p, speed_range_required: bool = True) -> None:
     p.add_argument("model", metavar="MODEL.yaml", nargs="?", help="model file (or use --frf)")
     p.add_argument("--tool", help="tool id from the model's library (model input)")
-    p.add_argument("--frf", metavar="FILE", help="measured FRF: .npz (frequency_hz, H), .csv or .uff/.unv (58)")
-    p.add_argument("--workpiece-frf", metavar="FILE", help="workpiece FRF, same formats and frame")
+    p.add_argument("--frf", metavar="FILE[:ENTRY]", action="append", help=FRF_HELP)
+    p.add_argument("--workpiece-frf", metavar="FILE[:ENTRY]", action="append",
+                   help="workpiece FRF, same formats and frame (repeat as --frf)")
     p.add_argument("--teeth", type=int, default=None, help="number of teeth (model input: the tool's flutes)")
     p.add_argument("--kt", type=float, default=625e6, help="tangential cutting coefficient, Pa (625e6)")
     p.add_argument("--kr", type=float, default=100e6, help="radial cutting coefficient, Pa (100e6)")

@@ -1,5 +1,7 @@
-"""Results in and out: FRF files (npz, CSV, UFF/UNV dataset 58; frf_files.py) and figures drawn on
-matplotlib axes (figures.py, matplotlib imported only when drawing)."""
-from .frf_files import FrfFileError, MeasuredFrf, read_frf, write_frf, write_frf_csv
+"""Results in and out: FRF files (npz, CSV, UFF/UNV dataset 58, CutPro .frf; frf_files.py, cutpro.py) and
+figures drawn on matplotlib axes (figures.py, matplotlib imported only when drawing)."""
+from .cutpro import write_cutpro
+from .frf_files import FrfFileError, MeasuredFrf, combine_frfs, entry_name, read_frf, write_frf, write_frf_csv
 
-__all__ = ["FrfFileError", "MeasuredFrf", "read_frf", "write_frf", "write_frf_csv"]
+__all__ = ["FrfFileError", "MeasuredFrf", "combine_frfs", "entry_name", "read_frf", "write_cutpro", "write_frf",
+           "write_frf_csv"]

@@ -1,5 +1,6 @@
 """Bounded readers behind read_frf (frf_files.py): an .npz checked from its zip and npy headers before
-any array is read, and CSV rows with a capped line length and row count (issue 14).
+any array is read, and CSV rows and CutPro's whitespace-separated rows with a capped line length and
+row count.
 
 Why: a 2 MB .npz whose array inflates to 2 GB (deflate compresses zeros 1000:1) ended in an uncaught
 MemoryError inside np.load, and a 10^7-row CSV took 7.8 GB as a list of lists of strings. Here the
@@ -18,9 +19,9 @@ import zlib
 
 import numpy as np
 
-from ..numerics.limits import CSV_LINE_MAX_CHARS
+from ..numerics.limits import CSV_LINE_MAX_CHARS, cap_text
 
-__all__ = ["npz_arrays", "csv_table", "zip_archive", "zip_member"]
+__all__ = ["npz_arrays", "csv_table", "number_rows", "zip_archive", "zip_member"]
 
 _NPY_HEADER_MAX = 10_000  # bytes; numpy's own default limit for a trusted header is 10 000 too
 _KINDS = "fciu"  # float, complex, (u)int: the numbers an FRF file holds
@@ -111,7 +112,7 @@ def npz_arrays(data: bytes, keys, max_elements: dict, *, optional=(), text=()) -
         return out
 
 
-def _lines(text: str):
+def _lines(text: str, what: str = "a CSV line"):
     """(line number, line) of ``text`` without materializing a list of all lines; ValueError for a
     line longer than CSV_LINE_MAX_CHARS."""
     start, number, n = 0, 0, len(text)
@@ -120,7 +121,7 @@ def _lines(text: str):
         end = n if end < 0 else end
         number += 1
         if end - start > CSV_LINE_MAX_CHARS:
-            raise ValueError(f"line {number}: {end - start} characters; a CSV line may have at most "
+            raise ValueError(f"line {number}: {end - start} characters; {what} may have at most "
                              f"{CSV_LINE_MAX_CHARS}")
         yield number, text[start:end].rstrip("\r")
         start = end + 1
@@ -160,3 +161,56 @@ def csv_table(text: str, max_rows: int, comments: list | None = None):
     if header is None:
         return None, np.zeros((0, 0))
     return header, np.frombuffer(values, dtype=float).reshape(rows, len(header)).copy()
+
+
+def _number(token: str):
+    """float(token) if it is a finite number, None if it is not a number at all, ValueError if NaN/inf."""
+    try:
+        x = float(token)
+    except ValueError:
+        return None
+    if not math.isfinite(x):
+        raise ValueError("not finite")
+    return x
+
+
+def number_rows(text: str, fields, max_rows: int, *, labels_on_first: bool = True, what: str = "a line"):
+    """(rows, len(fields)) float array of whitespace-separated ``text`` (tabs or spaces, a trailing
+    separator allowed, blank lines skipped), one row per line, each of len(fields) finite numbers;
+    ``fields`` names them for errors. With labels_on_first, the first row may carry words after its
+    numbers (CutPro's column labels), and no other row may. ValueError("line N: field K (name): ...")
+    for a non-number, NaN or inf, a row of the wrong length, text elsewhere, a line longer than
+    CSV_LINE_MAX_CHARS, or more than ``max_rows`` rows; each line is checked before it is split."""
+    n = len(fields)
+    values, rows = array.array("d"), 0
+    for number, line in _lines(text, what):
+        tokens = line.split()
+        if not tokens:
+            continue
+        head = []
+        for k, tok in enumerate(tokens[:n]):
+            try:
+                x = _number(tok)
+            except ValueError:
+                raise ValueError(f"line {number}: field {k + 1} ({fields[k]}): not finite: {cap_text(tok, 40)!r}") from None
+            if x is None:
+                raise ValueError(f"line {number}: field {k + 1} ({fields[k]}): not a number: {cap_text(tok, 40)!r}")
+            head.append(x)
+        if len(head) < n:
+            raise ValueError(f"line {number}: {len(head)} numbers; every line needs {n} ({', '.join(fields)})")
+        extra = tokens[n:]
+        if extra:
+            try:
+                numeric = _number(extra[0]) is not None
+            except ValueError:
+                numeric = True
+            if numeric:
+                raise ValueError(f"line {number}: more than {n} numbers; every line holds {n} ({', '.join(fields)})")
+            if not (labels_on_first and rows == 0):
+                raise ValueError(f"line {number}: text {cap_text(extra[0], 40)!r} after the numbers; only the first line "
+                                 f"carries labels")
+        rows += 1
+        if rows > max_rows:
+            raise ValueError(f"more than {max_rows} data lines (numerics/limits.py FRF_MAX_POINTS)")
+        values.extend(head)
+    return np.frombuffer(values, dtype=float).reshape(rows, n).copy()

@@ -1,4 +1,5 @@
-"""Measured (or saved) tool-point FRFs from files: npz, CSV and Universal File Format dataset 58.
+"""Measured (or saved) tool-point FRFs from files: npz, CSV, Universal File Format dataset 58 and
+CutPro's .frf text (one entry per file, cutpro.py).
 
 All readers return a MeasuredFrf in SI receptance (m/N) in the file's frame; the stability code rotates
 it into the feed frame. A file that lacks the cross terms Hxy, Hyx gets zeros there, and
@@ -10,7 +11,12 @@ with which tool, and read_frf reports it (MeasuredFrf.speed_rpm, .tool_id; None 
 say). npz: arrays ``speed_rpm`` (scalar, rev/min) and ``tool_id`` (string), as ``write_frf`` and the
 ``frf`` command write them. CSV: comment lines ``# speed_rpm: 0`` and ``# tool_id: T1``. UFF 58: the
 tokens ``speed_rpm=0`` and ``tool_id=T1`` anywhere in a dataset's id lines (id1..id5). ``rpm`` and
-``tool`` are accepted for the keys, ``:`` or ``=`` between key and value.
+``tool`` are accepted for the keys, ``:`` or ``=`` between key and value. A CutPro file says neither.
+
+One entry of a file: ``read_frf(path, entry="xx")`` keeps that entry alone (the others are missing);
+a CutPro file needs it, since the file does not say which entry it holds. ``combine_frfs`` joins
+files of the same test (one per entry, on one frequency axis) into one FRF, and ``read_frf`` does
+so for a list of (path, entry) pairs: ``read_frf([("FRFX.frf", "xx"), ("FRFY.frf", "yy")])``.
 """
 from __future__ import annotations
 
@@ -23,8 +29,9 @@ import numpy as np
 
 from ..numerics.checks import validate_frf
 from ..numerics.files import InputFileError, check_regular_file, decode_utf8, read_regular_file
-from ..numerics.limits import FRF_FILE_MAX_BYTES, FRF_MAX_POINTS
+from ..numerics.limits import FRF_FILE_MAX_BYTES, FRF_MAX_POINTS, cap_text
 from .bounded_readers import csv_table, npz_arrays
+from .cutpro import parse_cutpro
 
 CSV_COLUMNS = ("frequency_hz", "Hxx_re", "Hxx_im", "Hxy_re", "Hxy_im", "Hyx_re", "Hyx_im", "Hyy_re",
                "Hyy_im")
@@ -47,6 +54,16 @@ class FrfFileError(ValueError):
     """A file that cannot be read as a tool-point FRF; the message names the file and the field."""
 
 
+def entry_name(text) -> str:
+    """The FRF entry named by ``text``: "xx", "Hxx", "XX" ... -> "Hxx" (also xy, yx, yy);
+    FrfFileError otherwise."""
+    t = str(text).strip()
+    key = "H" + t[1:].lower() if t[:1] in "hH" and len(t) == 3 else "H" + t.lower()
+    if key not in TERMS:
+        raise FrfFileError(f"entry: must be one of xx, xy, yx, yy (or Hxx, Hxy, Hyx, Hyy), got {cap_text(t, 40)!r}")
+    return key
+
+
 @dataclass(frozen=True)
 class MeasuredFrf:
     """frequency_hz (n,) Hz, strictly increasing; H (n, 2, 2) complex receptance m/N;
@@ -59,6 +76,17 @@ class MeasuredFrf:
     source: str = ""
     speed_rpm: float | None = None
     tool_id: str | None = None
+
+    def only(self, entry) -> "MeasuredFrf":
+        """This FRF with one entry kept (``entry``: "xx", "Hxx", ...), the others zero and missing."""
+        name = entry_name(entry)
+        if name in self.missing:
+            raise FrfFileError(f"{self.source}: has no {name} (it has {', '.join(self.entries)})")
+        H = np.zeros_like(self.H)
+        i, j = TERMS[name]
+        H[:, i, j] = self.H[:, i, j]
+        return MeasuredFrf(self.frequency_hz, H, tuple(t for t in TERMS if t != name), self.source,
+                           self.speed_rpm, self.tool_id)
 
     @property
     def entries(self) -> tuple[str, ...]:
@@ -86,7 +114,8 @@ class MeasuredFrf:
         """Human-readable remark about missing terms ('' when the file had all four)."""
         if not self.missing:
             return ""
-        return f"{', '.join(self.missing)} not in {os.path.basename(self.source)}: taken as zero"
+        names = " + ".join(os.path.basename(p) for p in self.source.split(" + "))
+        return f"{', '.join(self.missing)} not in {names}: taken as zero"
 
 
 def _metadata(path, items) -> dict:
@@ -142,28 +171,92 @@ def _checked(path, f, H, missing=(), metadata=None) -> MeasuredFrf:
     return MeasuredFrf(f, H, missing, str(path), **(metadata or {}))
 
 
-def read_frf(path, *, max_bytes: int = FRF_FILE_MAX_BYTES, max_points: int = FRF_MAX_POINTS) -> MeasuredFrf:
+def read_frf(path, *, entry=None, max_bytes: int = FRF_FILE_MAX_BYTES,
+             max_points: int = FRF_MAX_POINTS) -> MeasuredFrf:
     """Read an FRF from .npz (frequency_hz and H (n, 2, 2), with ``missing`` naming the entries not
     measured, or the entries as arrays Hxx, Hyy and optionally Hxy, Hyx (n,)), .csv (CSV_COLUMNS;
-    the cross-term columns may be left out) or .uff/.unv (dataset 58, receptance, mobility or
-    accelerance). The entries a file does not have are zero in H and named in ``missing``; the
-    file's speed and tool, where it says them, are in ``speed_rpm`` and ``tool_id`` (module docstring).
+    the cross-term columns may be left out), .uff/.unv (dataset 58, receptance, mobility or
+    accelerance) or .frf (CutPro: one entry, which ``entry`` names). The entries a file does not
+    have are zero in H and named in ``missing``; the file's speed and tool, where it says them, are
+    in ``speed_rpm`` and ``tool_id`` (module docstring). ``entry`` ("xx", "yy", "xy", "yx"): keep that
+    entry of the file alone. ``path`` may also be a list of paths or (path, entry) pairs: the files
+    of one test, joined by combine_frfs.
     The file must be a regular file of at most ``max_bytes`` with at most ``max_points`` frequencies
     (checked before the arrays are read; numerics/limits.py says why)."""
+    if isinstance(path, (list, tuple)):
+        parts = [p if isinstance(p, (list, tuple)) else (p, None) for p in path]
+        if any(len(p) != 2 for p in parts):
+            raise FrfFileError(f"path: a list of paths or (path, entry) pairs, got {cap_text(repr(path), 80)}")
+        return combine_frfs([read_frf(p, entry=e, max_bytes=max_bytes, max_points=max_points) for p, e in parts])
     path = os.fspath(path)
     ext = os.path.splitext(path)[1].lower()
     if not os.path.lexists(path):
         raise FrfFileError(f"{path}: no such file")
-    if ext not in (".npz", ".csv", ".uff", ".unv"):
-        raise FrfFileError(f"{path}: unknown FRF file type {ext!r}; use .npz, .csv, .uff or .unv")
+    if ext not in (".npz", ".csv", ".uff", ".unv", ".frf"):
+        raise FrfFileError(f"{path}: unknown FRF file type {ext!r}; use .npz, .csv, .uff, .unv or .frf (CutPro)")
+    name = None if entry is None else entry_name(entry)
+    if ext == ".frf" and name is None:
+        raise FrfFileError(f"{path}: a CutPro .frf file holds one FRF entry and does not say which; name it: "
+                           f"read_frf(path, entry='xx') (on the command line --frf {os.path.basename(path)}:xx)")
     try:
         if ext in (".uff", ".unv"):
             check_regular_file(path, max_bytes, "FRF file")  # pyuff opens the path itself
-            return _read_uff(path, max_points)
-        data = read_regular_file(path, max_bytes, "FRF file")
+            frf = _read_uff(path, max_points)
+        else:
+            data = read_regular_file(path, max_bytes, "FRF file")
+            frf = (_read_npz(path, data, max_points) if ext == ".npz" else _read_csv(path, data, max_points)
+                   if ext == ".csv" else _read_cutpro(path, data, name, max_points))
     except InputFileError as exc:
         raise FrfFileError(str(exc)) from None
-    return _read_npz(path, data, max_points) if ext == ".npz" else _read_csv(path, data, max_points)
+    return frf if name is None or ext == ".frf" else frf.only(name)
+
+
+def _read_cutpro(path, data: bytes, entry: str, max_points: int) -> MeasuredFrf:
+    try:
+        f, h = parse_cutpro(decode_utf8(data, path), max_points)
+    except InputFileError:
+        raise
+    except ValueError as exc:
+        raise FrfFileError(f"{path}: {exc}") from None
+    H = np.zeros((f.size, 2, 2), dtype=complex)
+    i, j = TERMS[entry]
+    H[:, i, j] = h
+    return _checked(path, f, H, tuple(t for t in TERMS if t != entry))
+
+
+def combine_frfs(frfs) -> MeasuredFrf:
+    """One FRF of the entries of several (MeasuredFrf): the files of one tap test, one per entry,
+    on one frequency axis (a CutPro pair). FrfFileError if the axes differ, an entry is in two of
+    them, or their speeds or tools disagree."""
+    frfs = list(frfs)
+    if not frfs:
+        raise FrfFileError("combine_frfs: no FRF given")
+    first = frfs[0]
+    if len(frfs) == 1:
+        return first
+    H = np.zeros_like(first.H)
+    have, meta = {}, {"speed_rpm": (None, None), "tool_id": (None, None)}
+    for frf in frfs:
+        f = frf.frequency_hz
+        if f.shape != first.frequency_hz.shape or not np.allclose(f, first.frequency_hz, rtol=1e-9, atol=1e-9):
+            raise FrfFileError(f"{frf.source}: its frequencies ({f.size} from {f[0]:g} to {f[-1]:g} Hz) differ from "
+                               f"{first.source}'s ({first.frequency_hz.size} from {first.frequency_hz[0]:g} to "
+                               f"{first.frequency_hz[-1]:g} Hz); the files of one FRF must share their frequencies")
+        for e in frf.entries:
+            if e in have:
+                raise FrfFileError(f"{frf.source}: {e} is in {have[e]} too; give each entry once")
+            have[e] = frf.source
+            i, j = TERMS[e]
+            H[:, i, j] = frf.H[:, i, j]
+        for key in meta:
+            value = getattr(frf, key)
+            if value is None:
+                continue
+            if meta[key][0] is not None and meta[key][0] != value:
+                raise FrfFileError(f"{frf.source}: {key} {value!r} differs from {meta[key][0]!r} in {meta[key][1]}")
+            meta[key] = (value, frf.source)
+    return MeasuredFrf(first.frequency_hz, H, tuple(t for t in TERMS if t not in have),
+                       " + ".join(frf.source for frf in frfs), meta["speed_rpm"][0], meta["tool_id"][0])
 
 
 def _npz_members(data: bytes) -> list:
