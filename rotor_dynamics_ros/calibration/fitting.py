@@ -78,10 +78,13 @@ def as_measurements(measurements, tool_id: str) -> list:
 
 def _log_noise(Hd: np.ndarray) -> np.ndarray:
     """(n,) σ of ln H_meas per frequency: second differences of ln H (phase unwrapped) have
-    variance 12 σ² for independent noise; a running median of 31 makes it local and robust."""
+    variance 12 σ² for independent noise; a running median of 31 makes it local and robust. The
+    median is mirrored at the band's ends: padded with the end sample (as before) it took that one
+    sample's difference for the first 15 points, and put σ at 0.05 at 20 Hz where the noise floor
+    made it 0.9 (a truth of the benchmark then ended at 1.7 × the noise on Hyy, at the truth)."""
     L = np.log(np.abs(Hd)) + 1j * np.unwrap(np.angle(Hd))
     d2 = np.abs(L[2:] - 2 * L[1:-1] + L[:-2]) ** 2
-    s = np.sqrt(median_filter(d2, size=min(31, d2.size), mode="nearest") / (12 * math.log(2)))
+    s = np.sqrt(median_filter(d2, size=min(31, d2.size), mode="mirror") / (12 * math.log(2)))
     s = np.concatenate([s[:1], s, s[-1:]])
     return np.maximum(s, max(float(np.median(s)), 1e-3))
 
@@ -262,14 +265,15 @@ def _block_report(blk, params, data, out) -> dict:
 
 def _global_stage(fit, full, structure, race, searches, lb, ub, max_nfev, seed):
     """Differential evolution (search.evolve) on each block whose entries the polished fit leaves
-    above GLOBAL_STAGE_RMS, from the fit and over the block's box, then the polish again; the better
-    of the two fits."""
+    above GLOBAL_STAGE_RMS (every block if the polish did not converge: a crawl through a bad
+    region), from the fit and over the block's box, then the polish again; the better of the two
+    fits (a converged one over one that did not)."""
     er = full.entry_rms(fit.fun)
     theta, changed = fit.x.copy(), False
     for blk in structure:
         problem = race.get(blk.label)
         bad = [v for (k, e), v in er.items() if e in blk.entries and k in blk.measurements]
-        if problem is None or not bad or max(bad) <= GLOBAL_STAGE_RMS:
+        if problem is None or not bad or (max(bad) <= GLOBAL_STAGE_RMS and fit.success):
             continue
         idx = np.array(blk.indices)
         r = problem.residual(theta[idx])
@@ -285,7 +289,7 @@ def _global_stage(fit, full, structure, race, searches, lb, ub, max_nfev, seed):
     if not changed:
         return fit
     again = polish(full, theta, lb, ub, max_nfev)
-    return again if again.success and again.cost < fit.cost else fit
+    return again if again.success and (again.cost < fit.cost or not fit.success) else fit
 
 
 def calibrate(model, measurements, *, tool, parameters=None, band_hz=(20.0, None), bounds_factor=None,
@@ -369,7 +373,7 @@ def calibrate(model, measurements, *, tool, parameters=None, band_hz=(20.0, None
     full = _Problem(model0, tool_obj.id, params, signs, data, method, reductions=reductions, reduce=reduce_bearings)
     r0 = full.residual(theta0)
     fit = polish(full, theta, lb, ub, max_nfev)
-    if race and fit.success and max(full.entry_rms(fit.fun).values()) > GLOBAL_STAGE_RMS:
+    if race and (not fit.success or max(full.entry_rms(fit.fun).values()) > GLOBAL_STAGE_RMS):
         fit = _global_stage(fit, full, structure, race, searches, lb, ub, max_nfev, seed)
     if fit.status == 0 or not fit.success:
         raise CalibrationError(f"fit did not converge ({fit.message.strip()}) after {fit.nfev} steps of "
