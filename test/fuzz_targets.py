@@ -168,10 +168,39 @@ def csv_bytes(draw) -> bytes:
     return text.encode(enc, "replace") + draw(st.sampled_from([b"", b"", b"\n", b"\xff", b"\x00"]))
 
 
+@st.composite
+def cutpro_bytes(draw) -> bytes:
+    """A CutPro .frf text: a valid one (frequency, real, imaginary, tab-separated, a trailing tab, the
+    labels on the first line), perhaps with one field, line, separator or the encoding spoiled."""
+    f, H = _valid_frf(draw)
+    rows = [[repr(float(x)) for x in (f[k], H[k, 0, 0].real, H[k, 0, 0].imag)] for k in range(f.size)]
+    rows[0] += ["Freq", "Hz", "Real", "m/N", "Imag", "Real"]
+    spoil = draw(st.sampled_from(["none", "none", "field", "line", "extra", "labels", "blank", "order"]))
+    k = draw(st.integers(0, f.size - 1))
+    if spoil == "field":
+        rows[k][draw(st.integers(0, 2))] = draw(st.one_of(floats.map(repr), st.sampled_from(
+            ["", "nan", "-inf", "1e999", "x", "1,5", "0x10", "Freq"])))
+    elif spoil == "line":
+        rows[k] = rows[k][: draw(st.integers(0, 2))]
+    elif spoil == "extra":
+        rows[k].append(draw(st.sampled_from(["1.0", "Hz", "nan", "\x00"])))
+    elif spoil == "labels":
+        rows[k].append(draw(st.text(max_size=20)).replace("\n", " "))
+    elif spoil == "blank":
+        rows.insert(k, [""])
+    elif spoil == "order" and f.size > 1:
+        rows[k][0], rows[-1][0] = rows[-1][0], rows[k][0]
+    sep = draw(st.sampled_from(["\t", "\t", " ", "  "]))
+    text = draw(st.sampled_from(["\n", "\r\n"])).join(sep.join(r) + draw(st.sampled_from(["\t", ""])) for r in rows)
+    enc = draw(st.sampled_from(["utf-8", "utf-8", "utf-8", "latin-1", "utf-16"]))
+    return text.encode(enc, "replace") + draw(st.sampled_from([b"", b"", b"\n", b"\xff", b"\x00"]))
+
+
 frf_files = st.one_of(
     st.tuples(st.just(".npz"), npz_bytes()),
     st.tuples(st.just(".csv"), csv_bytes()),
-    st.tuples(st.sampled_from([".uff", ".unv", ".csv", ".npz"]), st.binary(max_size=600)))
+    st.tuples(st.just(".frf"), cutpro_bytes()),
+    st.tuples(st.sampled_from([".uff", ".unv", ".csv", ".npz", ".frf"]), st.binary(max_size=600)))
 
 
 def check_frf_file(case) -> str:
@@ -181,7 +210,7 @@ def check_frf_file(case) -> str:
         with open(path, "wb") as fh:
             fh.write(raw)
         try:
-            frf = read_frf(path)
+            frf = read_frf(path, entry="xx" if ext == ".frf" else None)
         except FrfFileError as exc:
             assert str(exc).startswith(path), str(exc)
             return "refused"

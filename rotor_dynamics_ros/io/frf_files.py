@@ -97,8 +97,12 @@ class MeasuredFrf:
         """|H| and phase of the entries in the file; ax: (magnitude, phase) axes or None."""
         from . import figures
 
-        return figures.draw_frf(self.frequency_hz, self.H, ax, entries=self.entries,
-                                label=os.path.basename(self.source), **style)
+        return figures.draw_frf(self.frequency_hz, self.H, ax, entries=self.entries, label=self.label, **style)
+
+    @property
+    def label(self) -> str:
+        """The file name (names, "FRFX.frf + FRFY.frf", of the files combine_frfs joined)."""
+        return " + ".join(os.path.basename(p) for p in self.source.split(" + "))
 
     def _metadata(self) -> dict:
         return {k: v for k, v in (("speed_rpm", self.speed_rpm), ("tool_id", self.tool_id)) if v is not None}
@@ -114,8 +118,7 @@ class MeasuredFrf:
         """Human-readable remark about missing terms ('' when the file had all four)."""
         if not self.missing:
             return ""
-        names = " + ".join(os.path.basename(p) for p in self.source.split(" + "))
-        return f"{', '.join(self.missing)} not in {names}: taken as zero"
+        return f"{', '.join(self.missing)} not in {self.label}: taken as zero"
 
 
 def _metadata(path, items) -> dict:
