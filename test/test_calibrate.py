@@ -1,8 +1,10 @@
 """Calibration against a truth the code under test did not make: FEM (Nelson elements) tool-tip FRFs
-of the default model with known bearings (and a tool joint), with 3 % multiplicative noise and a noise
-floor on the accelerance, written as UFF 58 by pyuff and read back by read_frf (tap_rig.py).
+of the default model with known bearings (and a tool joint), with 2–3 % multiplicative noise and a
+noise floor on the accelerance, written as UFF 58 by pyuff and read back by read_frf (tap_rig.py).
+The success rate over random truths from the nominal start is tested on a fixed subset here and
+measured on all of them by bench/bench_calibrate.py.
 
-`pytest -s` prints the recovered-versus-true table.
+`pytest -s` prints the recovered-versus-true tables.
 """
 from __future__ import annotations
 
@@ -14,14 +16,18 @@ import numpy as np
 import pytest
 
 from rotor_dynamics_ros.assembly import Assembly
-from rotor_dynamics_ros.calibration import (CalibrationError, Measurement, MeasurementError, ParameterError,
-                                            calibrate, default_paths, get_values, parameter, read_measurement,
-                                            resonances, set_values)
+from rotor_dynamics_ros.calibration import (POOR_FIT_RMS, CalibrationError, Measurement, MeasurementError,
+                                            ParameterError, PoorFitError, calibrate, default_paths, get_values,
+                                            parameter, parameters, read_measurement, resonances, set_values)
 from rotor_dynamics_ros.calibration.fitting import _log_noise
+from rotor_dynamics_ros.calibration.mode_matching import mode_matching_seeds, undamped
+from rotor_dynamics_ros.calibration.search import race_grid
+from rotor_dynamics_ros.calibration.structure import blocks
 from rotor_dynamics_ros.fem import fem_tool_tip_frf
 from rotor_dynamics_ros.model import Joint, load_model
 
-from tap_rig import TRUE, nominal, true_value, with_bearings, write_tap_uff
+from tap_rig import (SUCCESS_RMS, TRUE, judge, nominal, true_value, with_bearings, write_random_case,
+                     write_tap_uff)
 
 F = np.arange(1.25, 5000.001, 1.25)  # 4000 lines, an impact test's 0–5 kHz
 
@@ -127,6 +133,134 @@ def test_calibrated_model_predicts_30000_rpm(fit, truth):
             assert abs(df) < 0.01 and abs(dh) < 0.05, (e, fw, got[e][0][k], dh)
             worst_nominal = max(worst_nominal, abs(nom[e][0][np.argmin(abs(nom[e][0] - fw))] / fw - 1))
     assert worst_nominal > 0.05
+
+
+# ---- the global search ------------------------------------------------------------------------------
+
+RATE_SUBSET = range(8)  # of tap_rig.random_case's truths; bench/bench_calibrate.py runs 60
+
+
+def test_success_rate_on_a_fixed_subset(default, tmp_path):
+    """Random truths (bearings 0.25–4 × the model's stiffness, 0.1–20 × its damping, each independent;
+    2–3 % noise and a floor), each fitted from the shipped model's own values: every fit reaches
+    SUCCESS_RMS × the noise with every identified stiffness within 5 % of the truth, or says it failed
+    (a poor fit). At most one of the subset may be flagged (the benchmark: ≥ 98 % of 60 succeed)."""
+    verdicts = []
+    print("\ncase  rms    worst identified stiffness error   verdict")
+    for k in RATE_SUBSET:
+        path, truth = write_random_case(default, k, tmp_path, fem_tool_tip_frf)
+        v = judge(calibrate(default, path, tool="T1"), truth)
+        verdicts.append(v)
+        print(f"{k:4d}  {v['rms']:.3f}  {v['worst_stiffness']:20s} {100 * v['worst_stiffness_error']:+8.3f} %   "
+              f"{'ok' if v['success'] else 'flagged' if v['flagged'] else 'FAILED'}")
+    assert all(v["success"] or v["flagged"] for v in verdicts), verdicts
+    assert sum(v["success"] for v in verdicts) >= len(verdicts) - 1
+
+
+ISSUE_CASE = {"rear": dict(kx=0.4 * 5.5e7, ky=2.3 * 7.5e7, cx=45.0, cy=150.0),
+              "front": dict(kx=1.6 * 5.5e7, ky=0.7 * 7.5e7, cx=80.0, cy=120.0)}
+
+
+def test_the_case_that_settled_in_a_wrong_minimum(default, tmp_path):
+    """Bearings 0.4–2.3 × the model's stiffness and 4.5–15 × its damping (the report that asked for
+    the global search): refined from the start alone the x values settle with a mode on the wrong
+    peak (rms above POOR_FIT_RMS: flagged); the search finds every stiffness within 0.1 %."""
+    path = write_tap_uff(tmp_path / "issue.uff", F, fem_tool_tip_frf(with_bearings(default, ISSUE_CASE), "T1",
+                                                                      0.0, F).H, seed=19, rel=0.02)
+    alone = calibrate(default, path, tool="T1", n_local=1)
+    assert alone.poor_fit and alone.rms > POOR_FIT_RMS
+    res = calibrate(default, path, tool="T1")
+    assert res.rms < 1.1 and not res.poor_fit
+    for k, p in enumerate(res.parameters):
+        _, name, field = p.split(".")
+        if field.startswith("k"):
+            assert res.fitted[k] == pytest.approx(ISSUE_CASE[name][field], rel=1e-3), p
+    search = {b["block"]: b for b in res.fit.search}
+    assert set(search) == {"x", "y"} and search["x"]["parameters"] == ["bearings.rear.kx", "bearings.rear.cx",
+                                                                       "bearings.front.kx", "bearings.front.cx"]
+    assert search["x"]["entries"] == ["Hxx"] and search["x"]["mode_matching_seeds"] > 0
+
+
+def test_x_and_y_are_independent_at_idle_and_coupled_at_speed(default):
+    """What the split into blocks rests on, checked on the model itself: at 0 rpm Hxx does not change
+    when every y value of the bearings does; at 30 000 rpm it does. And the blocks that follow."""
+    f = np.linspace(50.0, 4000.0, 400)
+    ys = ["bearings.rear.ky", "bearings.rear.cy", "bearings.front.ky", "bearings.front.cy"]
+    other = set_values(default, ys, [2.0e8, 500.0, 2.0e7, 3.0])
+    for rpm, same in ((0.0, True), (30000.0, False)):
+        a = Assembly(default).tool_tip_frf("T1", rpm, f).H[:, 0, 0]
+        b = Assembly(other).tool_tip_frf("T1", rpm, f).H[:, 0, 0]
+        change = float(np.max(np.abs(b - a) / np.abs(a)))
+        assert (change < 1e-10) if same else (change > 1e-3), (rpm, change)
+    ps = parameters(default)
+    idle = Measurement(f, np.ones((f.size, 2, 2)), ("Hxx", "Hyy"), 0.0)
+    split = blocks(default, ps, [idle])
+    assert [(b.label, b.entries) for b in split] == [("x", ("Hxx",)), ("y", ("Hyy",))]
+    assert [ps[k].field for k in split[0].indices] == ["kx", "cx", "kx", "cx"]
+    fast = Measurement(f, np.ones((f.size, 2, 2)), ("Hxx", "Hyy"), 15000.0)
+    assert [b.label for b in blocks(default, ps, [idle, fast])] == ["x", "y"]  # searched on the idle test
+    assert blocks(default, ps, [idle, fast])[0].measurements == (0,)
+    for why, model, params, meas in (
+            ("gyroscopic", default, ps, [fast]),
+            ("acts in both", default, parameters(default, ["bearings.rear.kx", "material.loss_factor"]), [idle]),
+            ("cross terms", set_values(default, ["bearings.rear.kxy"], [1e6]), ps, [idle]),
+            ("measured cross term", default, ps, [Measurement(f, np.ones((f.size, 2, 2)), ("Hxx", "Hxy", "Hyy"))])):
+        (only,) = blocks(model, params, meas)
+        assert only.label == "coupled" and why in only.why, (why, only)
+
+
+def test_mode_matching_puts_the_model_modes_at_the_measured_peaks(default):
+    """The natural frequencies of the truth's x plane from the FEM (the peaks of its Hxx with the
+    damping taken out), matched by the analytical model: a start within 0.5 % of the truth's rear
+    and front kx, from a start 2-4 × off."""
+    truth = undamped(with_bearings(default, TRUE))
+    f = np.arange(20.0, 3000.0, 0.05)
+    h = np.abs(fem_tool_tip_frf(replace(truth, material=replace(truth.material, loss_factor=1e-4)), "T1", 0.0, f).H[:, 0, 0])
+    k = np.flatnonzero((h[1:-1] > h[:-2]) & (h[1:-1] > h[2:])) + 1
+    peaks = f[k][h[k] > 1e-6]  # the modes that show at the tip
+    assert peaks.size >= 3
+    paths = ["bearings.rear.kx", "bearings.front.kx"]
+    start = set_values(default, paths, [4.0 * TRUE["rear"]["kx"], 0.3 * TRUE["front"]["kx"]])
+    red = Assembly(undamped(start)).bearing_reduction("T1", 0.0, peaks)
+    entry = lambda t: red.tip_frf(set_values(undamped(start), paths, np.exp(t)).bearings)[:, 0, 0]  # noqa: E731
+    theta = np.log(get_values(start, paths))
+    seeds = mode_matching_seeds(entry, theta, theta - np.log(10), theta + np.log(10), np.array([True, True]))
+    want = np.log([TRUE["rear"]["kx"], TRUE["front"]["kx"]])
+    best = min(seeds, key=lambda s: np.max(np.abs(s - want)))
+    assert np.max(np.abs(best - want)) < 0.005, (np.exp(best), np.exp(want))
+
+
+def test_race_grid_is_thin_and_dense_near_every_peak():
+    f = np.arange(1.25, 5000.001, 1.25)
+    peaks = np.searchsorted(f, [230.0, 1500.0, 4200.0])
+    sel = race_grid(f, peaks, 300)
+    assert np.all(np.diff(sel) > 0) and sel.size < 700  # a few hundred of the 4000
+    for k in peaks:
+        near = sel[np.abs(f[sel] / f[k] - 1) < 0.12]
+        assert k in sel and near.size >= 20
+    # no stretch of the band unseen: each gap is at most two steps of the data or 1.5 of the ln-spaced
+    # background's
+    a, b = f[sel][:-1], f[sel][1:]
+    assert np.all(b <= np.maximum(a + 2 * 1.25, a * np.exp(1.5 * np.log(f[-1] / f[0]) / 300)))
+
+
+def test_a_poor_fit_is_flagged_and_not_written(default, tmp_path):
+    """A truth the bearings alone cannot match (a tool–holder joint that moves the tool mode from
+    1520 to 1390 Hz): the fit ends far above the noise, says so and what to try, and its model is
+    written only when that is asked for."""
+    f = np.arange(2.5, 5000.001, 2.5)
+    tool = replace(default.tool("T1"), joint=Joint(translational_stiffness=3e8, rotational_stiffness=2.0e5))
+    truth = replace(with_bearings(default, TRUE), tools=(tool, *default.tools[1:]))
+    path = write_tap_uff(tmp_path / "joint.uff", f, fem_tool_tip_frf(truth, "T1", 0.0, f).H, seed=3)
+    res = calibrate(default, path, tool="T1")
+    q = res.quality()
+    assert res.poor_fit and q["poor"] and q["rms"] > POOR_FIT_RMS and res.report()["fit_quality"] == q
+    assert any("joint.uff Hxx" in a and "1385 Hz" in a for a in q["advice"]), q["advice"]
+    assert any("tools.<id>.joint" in a for a in q["advice"])
+    with pytest.raises(PoorFitError, match=r"not written as a calibrated model"):
+        res.write_model(tmp_path / "cal.yaml")
+    assert not (tmp_path / "cal.yaml").exists()
+    assert "kx" in res.write_model(tmp_path / "cal.yaml", accept_poor_fit=True)
 
 
 def test_a_parameter_the_data_cannot_see_is_flagged(default, tap):

@@ -73,6 +73,69 @@ def test_fit_one_path_at_the_speed_given_on_the_command_line(truth_H, tmp_path, 
     assert p["path"] == "bearings.front.kx" and p["fitted"] == pytest.approx(true_value(p["path"]), rel=0.01)
 
 
+def test_a_poor_fit_exits_3_and_writes_no_model(tmp_path, capsys):
+    """A truth the bearings alone cannot match (a tool–holder joint moves the tool mode from 1520 to
+    1390 Hz): exit status 3, no model written, what was found and what to try; the report says so.
+    --accept-poor-fit writes it, and the report says that."""
+    from dataclasses import replace
+
+    from rotor_dynamics_ros.model import Joint
+
+    model = load_model()
+    tool = replace(model.tool("T1"), joint=Joint(translational_stiffness=3e8, rotational_stiffness=2.0e5))
+    truth = replace(with_bearings(model, TRUE), tools=(tool, *model.tools[1:]))
+    tap = str(write_tap_uff(tmp_path / "joint.uff", F, fem_tool_tip_frf(truth, "T1", 0.0, F).H, seed=3))
+    out, rep = tmp_path / "cal.yaml", tmp_path / "rep.json"
+    args = ["calibrate", DEFAULT_MODEL_PATH, "--tool", "T1", "--frf", tap, "--out", str(out), "--report", str(rep)]
+    assert main(args) == 3
+    text = capsys.readouterr().out
+    assert not out.exists()
+    assert "NOT written" in text and "poor fit" in text and "what to try" in text
+    assert re.search(r"joint\.uff Hxx: rms [0-9.]+ × the noise, measured peaks the model does not match: .*138\d Hz", text)
+    report = json.loads(rep.read_text())
+    assert report["fit_quality"]["poor"] and report["fit_quality"]["rms"] > 2
+    assert report["calibrated_model"] == {"path": str(out), "written": False, "accepted_poor_fit": False,
+                                          "outcome": report["calibrated_model"]["outcome"]}
+    assert report["calibrated_model"]["outcome"].startswith("not written")
+    assert main(args + ["--accept-poor-fit"]) == 0
+    assert "a poor fit, accepted" in capsys.readouterr().out and load_model(out).bearings
+    report = json.loads(rep.read_text())
+    assert report["calibrated_model"]["written"] and report["calibrated_model"]["accepted_poor_fit"]
+    assert "--accept-poor-fit" in report["calibrated_model"]["outcome"]
+
+
+def write_cutpro_by_hand(path, f, h):
+    """A CutPro file as its own format says (tab-separated, trailing tab, labels on line 1): written
+    here, not by the package."""
+    with open(path, "w") as fh:
+        for k, (a, b) in enumerate(zip(f, h)):
+            fh.write(f"{a:14.6e}\t{b.real:14.12e}\t{b.imag:14.12e}\t"
+                     + ("Freq\tHz\tReal\tm/N\tImag\tReal\t\n" if k == 0 else "\n"))
+    return str(path)
+
+
+def test_calibrate_from_a_cutpro_pair(truth_H, tmp_path, capsys):
+    """The FEM truth's Hxx and Hyy, 3 % noise, as two CutPro files (receptance, 0 Hz first as CutPro
+    writes them): --frf FRFX.frf:xx --frf FRFY.frf:yy@0 fits the truth's bearings within 1 %."""
+    rng = np.random.default_rng(5)
+    f = np.concatenate([[0.0], F])
+    files = []
+    for name, i in (("FRFX.frf", 0), ("FRFY.frf", 1)):
+        h = truth_H[:, i, i] * (1 + 0.03 * (rng.standard_normal(F.size) + 1j * rng.standard_normal(F.size)) / 2 ** .5)
+        files.append(write_cutpro_by_hand(tmp_path / name, f, np.concatenate([[truth_H[0, i, i].real], h])))
+    out, rep = tmp_path / "cal.yaml", tmp_path / "rep.json"
+    rc = main(["calibrate", DEFAULT_MODEL_PATH, "--tool", "T1", "--frf", f"{files[0]}:xx", "--frf",
+               f"{files[1]}:yy@0", "--out", str(out), "--report", str(rep)])
+    assert rc == 0, capsys.readouterr()
+    report = json.loads(rep.read_text())
+    assert [(m["source"], list(m["entries"])) for m in report["measurements"]] == [(files[0], ["Hxx"]),
+                                                                                   (files[1], ["Hyy"])]
+    assert report["calibrated_model"]["written"] and report["residual"]["rms_after"] < 1.3
+    for b in load_model(out).bearings:
+        for field in ("kx", "ky"):
+            assert getattr(b, field) == pytest.approx(TRUE[b.name][field], rel=0.01), (b.name, field)
+
+
 @pytest.mark.parametrize("extra,message", [
     (["--fit", "bearings.front.kz"], r"bearings\.front\.kz: .*close matches: .*bearings\.front\.kx"),
     (["--fit", "tools.T1.joint.rotational_stiffness"], r"tools\.T1\.joint\.rotational_stiffness: tool 'T1' has no joint"),
