@@ -97,6 +97,10 @@ def test_a_poor_fit_exits_3_and_writes_no_model(tmp_path, capsys):
     assert report["calibrated_model"] == {"path": str(out), "written": False, "accepted_poor_fit": False,
                                           "outcome": report["calibrated_model"]["outcome"]}
     assert report["calibrated_model"]["outcome"].startswith("not written")
+    # its uncertainty makes no stability band: there is no model file it belongs to
+    assert main(["depth", DEFAULT_MODEL_PATH, "--tool", "T1", "--speed-rpm", "20000", "--speed-min", "10000",
+                 "--speed-max", "30000", "--calibration", str(rep), "--method", "zoa"]) == 2
+    assert "its calibration was not written" in capsys.readouterr().err
     assert main(args + ["--accept-poor-fit"]) == 0
     assert "a poor fit, accepted" in capsys.readouterr().out and load_model(out).bearings
     report = json.loads(rep.read_text())

@@ -10,11 +10,13 @@ block of values that interact (structure.py: x and y apart at an idle tap test) 
 2. ``search_block``: candidates scored on the race grid (``race_grid``: a few hundred frequencies,
    dense near every measured peak, where a misplaced mode costs most): the start, the pre-scan's
    point, the stiffnesses whose model modes sit at the measured peaks (mode_matching.py), and a
-   scrambled Sobol set over the stiffness box; the best few distinct ones race a few
-   scipy.optimize.least_squares (trf) steps, and the leader is refined to convergence.
+   scrambled Sobol set over the stiffness box; the best few distinct ones and every mode-matching
+   candidate race a few scipy.optimize.least_squares (trf) steps, and the leader is refined to
+   convergence.
 3. ``polish``: Levenberg–Marquardt on the full grid, every value and measurement at once.
-4. ``evolve``: differential evolution over a block's whole box, when the polish still leaves a
-   block's entries above the noise (a mode lost to every start); the polish is then repeated.
+4. ``evolve``: differential evolution over a block's whole box, when the polish still leaves an
+   entry of the block above fitting.GLOBAL_STAGE_RMS × the noise (a mode lost to every start) or
+   does not converge; the polish is then repeated.
 Values are ln|value| throughout (``theta``), bounds ``lb``, ``ub`` in the same.
 """
 from __future__ import annotations

@@ -96,7 +96,8 @@ class ParameterBand:
     def from_report(cls, model, report) -> "ParameterBand":
         """From a calibration report (CalibrationResult.report(), or the path of its JSON file): its
         identified parameters with their covariance, about the values in ``model`` (the calibrated
-        model file). Parameters the report flags as not identified do not vary."""
+        model file). Parameters the report flags as not identified do not vary. A report whose
+        calibrated model was not written (a poor fit) is refused."""
         where = "calibration report"
         if isinstance(report, (str, os.PathLike)):
             where = os.fspath(report)
@@ -115,6 +116,10 @@ class ParameterBand:
                              f"covariance_ln, as `rotor-dynamics calibrate --report` writes)") from None
         if not keep.any():
             raise ValueError(f"{where}: no identified parameter to make a band of")
+        written = report.get("calibrated_model", {}) if isinstance(report, dict) else {}
+        if isinstance(written, dict) and written.get("written") is False:
+            raise ValueError(f"{where}: its calibration was not written ({written.get('outcome', 'a poor fit')}); "
+                             f"its uncertainty describes no model file (calibrate --accept-poor-fit writes one)")
         try:
             nominal = get_values(model, paths)
         except ParameterError as exc:

@@ -23,7 +23,7 @@ def register(subparsers) -> None:
     p = subparsers.add_parser(
         "calibrate", help="fit bearing/joint values to measured tool-tip FRFs (a tap test)",
         description="Fit model values, named by their path in the model file, so that the model's "
-                    "tool-tip FRF matches measured ones (UFF 58, CSV or npz; only the entries in a file "
+                    "tool-tip FRF matches measured ones (UFF 58, CSV, npz or CutPro .frf; only the entries in a file "
                     "take part). Writes the model file with only the fitted values changed.")
     p.add_argument("model", metavar="MODEL.yaml", help="the model file to start from (see docs/model.md)")
     p.add_argument("--tool", required=True, help="tool id the FRFs were measured with")
