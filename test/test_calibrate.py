@@ -137,7 +137,11 @@ def test_calibrated_model_predicts_30000_rpm(fit, truth):
 
 # ---- the global search ------------------------------------------------------------------------------
 
-RATE_SUBSET = range(8)  # of tap_rig.random_case's truths; bench/bench_calibrate.py runs 60
+# Of tap_rig.random_case's truths (bench/bench_calibrate.py runs the first 60 of T1, 30 of T2): the
+# ones the previous search got wrong (T1 11, 18, 23, 42, 43: two with an rms below 2 × the noise and a
+# stiffness 76-165 % off) or this one without mode matching (T2 2 and 17, at 1.03 and 1.27 × the
+# noise with a stiffness 50-78 % off), and an ordinary one.
+RATE_SUBSET = (("T1", 0), ("T1", 11), ("T1", 18), ("T1", 23), ("T1", 42), ("T1", 43), ("T2", 2), ("T2", 17))
 
 
 def test_success_rate_on_a_fixed_subset(default, tmp_path):
@@ -146,12 +150,13 @@ def test_success_rate_on_a_fixed_subset(default, tmp_path):
     SUCCESS_RMS × the noise with every identified stiffness within 5 % of the truth, or says it failed
     (a poor fit). At most one of the subset may be flagged (the benchmark: ≥ 98 % of 60 succeed)."""
     verdicts = []
-    print("\ncase  rms    worst identified stiffness error   verdict")
-    for k in RATE_SUBSET:
-        path, truth = write_random_case(default, k, tmp_path, fem_tool_tip_frf)
-        v = judge(calibrate(default, path, tool="T1"), truth)
+    print("\ntool case  rms    worst identified stiffness error   verdict")
+    for tool, k in RATE_SUBSET:
+        (tmp_path / tool).mkdir(exist_ok=True)
+        path, truth = write_random_case(default, k, tmp_path / tool, fem_tool_tip_frf, tool=tool)
+        v = judge(calibrate(default, path, tool=tool), truth)
         verdicts.append(v)
-        print(f"{k:4d}  {v['rms']:.3f}  {v['worst_stiffness']:20s} {100 * v['worst_stiffness_error']:+8.3f} %   "
+        print(f"{tool:4s} {k:4d}  {v['rms']:.3f}  {v['worst_stiffness']:20s} {100 * v['worst_stiffness_error']:+8.3f} %   "
               f"{'ok' if v['success'] else 'flagged' if v['flagged'] else 'FAILED'}")
     assert all(v["success"] or v["flagged"] for v in verdicts), verdicts
     assert sum(v["success"] for v in verdicts) >= len(verdicts) - 1
@@ -214,10 +219,15 @@ def test_mode_matching_puts_the_model_modes_at_the_measured_peaks(default):
     damping taken out), matched by the analytical model: a start within 0.5 % of the truth's rear
     and front kx, from a start 2-4 × off."""
     truth = undamped(with_bearings(default, TRUE))
-    f = np.arange(20.0, 3000.0, 0.05)
-    h = np.abs(fem_tool_tip_frf(replace(truth, material=replace(truth.material, loss_factor=1e-4)), "T1", 0.0, f).H[:, 0, 0])
-    k = np.flatnonzero((h[1:-1] > h[:-2]) & (h[1:-1] > h[2:])) + 1
-    peaks = f[k][h[k] > 1e-6]  # the modes that show at the tip
+    truth = replace(truth, material=replace(truth.material, loss_factor=1e-4))
+
+    def fem_peaks(f):
+        h = np.abs(fem_tool_tip_frf(truth, "T1", 0.0, f).H[:, 0, 0])
+        k = np.flatnonzero((h[1:-1] > h[:-2]) & (h[1:-1] > h[2:])) + 1
+        return f[k][h[k] > 1e-6]  # the modes that show at the tip
+
+    coarse = fem_peaks(np.arange(20.0, 3000.0, 1.0))
+    peaks = np.concatenate([fem_peaks(np.linspace(p - 1.5, p + 1.5, 301)) for p in coarse])  # to 0.01 Hz
     assert peaks.size >= 3
     paths = ["bearings.rear.kx", "bearings.front.kx"]
     start = set_values(default, paths, [4.0 * TRUE["rear"]["kx"], 0.3 * TRUE["front"]["kx"]])
