@@ -11,13 +11,17 @@ shaft's structural (hysteretic, loss factor γ) damping that no causal viscous m
 It is kept in frf() but dropped from state_space(), and so from the time-domain semi-discretization;
 its size is reported as hysteretic_background_m_per_n.
 
-Method (modal_vf.py): peaks → starting poles; relaxed vector fitting for common poles of all present
-entries; bounded variable-projection refinement of the poles; pruning of surplus poles; residues by
-linear least squares. Weights (modal_vf.weights): each point by 1/(the entry's envelope within ±4 % in
-frequency) so every peak counts however small, by √(0.1 + Lorentzians around the peaks) so the peaks
-decide, and by √Δf so that the fit approximates an integral and does not depend on the sampling.
-Residual terms: two starting poles above the band (kept above 1.1 f_max, ζ ≥ 0.05) and one fixed real
-pole at a fifth of the band's lower edge. The band starts by default at half the first resonance.
+Method (vector_fit.py): peaks → starting poles; relaxed vector fitting for common poles of all
+present entries; bounded variable-projection refinement of the poles, with the poles the fit does
+not need (pruning) or that the data does not show (_supported) taken out and the rest refined again;
+residues by linear least squares. The fit works on a few hundred frequencies placed by the peaks
+(vector_fit.fit_frequencies), the data interpolated there where it is fine enough. Weights
+(vector_fit.weights): each point by 1/(the entry's envelope within ±4 % in frequency) so every peak
+counts however small, by √(0.1 + Lorentzians around the peaks) so the peaks decide, and by √Δf so
+that the fit approximates an integral and does not depend on the sampling. Residual terms: two
+starting poles above the band (kept above 1.05 f_max, ζ ≥ 0.05), one fixed real pole at a fifth of the
+band's lower edge, and the response above the band kept small (BEYOND_BAND_WEIGHT), so that no
+residual term hides a resonance there. The band starts by default at half the first resonance.
 
 Threads: the fit is many small QR factorizations; with OpenBLAS threads on a busy 2-core machine they
 run 10-100× slower than single-threaded (set OPENBLAS_NUM_THREADS=1).
@@ -35,6 +39,10 @@ from . import vector_fit as _vf
 ENTRY_NAMES = ("xx", "xy", "yx", "yy")
 JSON_FORMAT = "rotor_dynamics_ros.modal_model"
 RESIDUAL_MIN_DAMPING = 0.05  # ζ of a residual term: what refine keeps out-of-band poles at, at least
+# Weight of the response above the band in the refinement's cost (vector_fit.beyond_band), per unit of
+# ln ω and in units of each entry's largest |H|: an out-of-band resonance as high as the data's peaks
+# costs about 100 × a good fit's cost; the true FRF there (≤ 1 % of the peaks) costs nothing that counts.
+BEYOND_BAND_WEIGHT = 1e-3
 
 
 @dataclass(frozen=True)
@@ -107,10 +115,11 @@ class ModalModel:
         if f.ndim != 1 or not np.all(np.isfinite(f)):
             raise ValueError("frequency_hz: must be a finite 1-D array")
         p, r = self._all_poles()
+        r = r.reshape(-1, 4)
         out = np.empty((f.size, 2, 2), dtype=complex)
-        for i in range(0, f.size, 20000):  # chunks bound the (n, P) temporary
-            iw = 2j * math.pi * f[i:i + 20000]
-            out[i:i + 20000] = np.einsum("np,pij->nij", 1.0 / (iw[:, None] - p[None, :]), r)
+        for i in range(0, f.size, 2048):  # chunks keep the (n, P) temporary in cache (3× faster)
+            iw = 2j * math.pi * f[i:i + 2048]
+            out[i:i + 2048] = (np.reciprocal(iw[:, None] - p[None, :]) @ r).reshape(-1, 2, 2)
         if include_hysteretic:
             out -= 1j * np.sign(f)[:, None, None] * self.hysteretic[None]
         return out
@@ -205,8 +214,8 @@ def _entry_mask(entries, H) -> np.ndarray:
 
 
 def modal_fit(frequency_hz, H, *, entries=None, band_hz=None, n_modes: int | None = None,
-              n_background: int = 2, hysteretic: bool = True, max_points: int = 5000,
-              vf_iterations: int = 12, refine: bool = True) -> ModalModel:
+              n_background: int = 2, hysteretic: bool = True, vf_iterations: int = 4,
+              refine: bool = True) -> ModalModel:
     """Fit a ModalModel to a 2×2 FRF.
 
     frequency_hz (n,) Hz increasing; H (n, 2, 2) complex m/N (absent entries may be NaN);
@@ -214,8 +223,10 @@ def modal_fit(frequency_hz, H, *, entries=None, band_hz=None, n_modes: int | Non
     band_hz: (lo, hi) Hz of the data to fit (default: from half the first resonance to the last
     frequency); n_modes: number of starting poles in band (default: one per peak found in any
     entry); n_background: starting poles above the band for the upper residual; hysteretic: fit
-    the −i·sign(ω)·G background; max_points: the fit uses at most about this many frequencies
-    (module docstring: the weights make the result independent of the sampling).
+    the −i·sign(ω)·G background; vf_iterations: at most this many vector-fitting relocations
+    (fewer once the poles settle); refine: refine the poles by variable projection.
+    The fit uses a few hundred frequencies (vector_fit.fit_frequencies; they and the weights make the
+    result independent of the sampling).
     """
     f = np.asarray(frequency_hz, dtype=float)
     h = np.asarray(H, dtype=complex)
@@ -228,7 +239,7 @@ def modal_fit(frequency_hz, H, *, entries=None, band_hz=None, n_modes: int | Non
         raise ValueError("H: present entries contain NaN or infinite values")
     present = [k for k in range(4) if mask.flat[k]]
     pos = f > 0
-    pf, pw = zip(*[_vf.peaks(f[pos], np.abs(h[pos].reshape(-1, 4)[:, k])) for k in present])
+    pf, pw = zip(*[_vf.peaks(f[pos], np.abs(h[pos].reshape(-1, 4)[:, k]), interpolate=True) for k in present])
     peak_f, peak_w = np.concatenate(pf), np.concatenate(pw)
     order = np.argsort(peak_f)
     start_f, start_w = _vf.merge_peaks(peak_f[order], peak_w[order], f[pos])
@@ -254,68 +265,112 @@ def modal_fit(frequency_hz, H, *, entries=None, band_hz=None, n_modes: int | Non
     floor = 1e-3 * big
     if n_modes is not None:
         start_f, start_w = _vf.adjust_count(start_f, start_w, int(n_modes), f)
-    idx = _vf.select(f, start_f, start_w, max_points)
-    fs, ds = f[idx], data[idx] / scale
-    w = _vf.weights(f, data / scale, idx, start_f, start_w, floor / scale)
+    fs = _vf.fit_frequencies(f, start_f, start_w)
+    ds = _vf.at(f, data / scale, fs)
+    w = _vf.weights(fs, _vf.at(f, _vf.envelope(f, np.abs(data) / scale), fs), start_f, start_w, floor / scale)
 
     w0 = 2 * math.pi * hi
     s = 2j * math.pi * fs / w0
     wn = 2 * math.pi * np.concatenate([start_f, hi * np.geomspace(1.4, 3.0, n_background)]) / w0
     zeta = np.concatenate([np.clip(start_w / (2 * start_f), 0.002, 0.1), np.full(n_background, 0.05)])
-    cp, rp = wn * (-zeta + 1j * np.sqrt(1 - zeta**2)), np.zeros(0)
-    for _ in range(vf_iterations):
-        cp, rp = _vf.relocate(s, ds, w, cp, rp, hysteretic)
+    cp = wn * (-zeta + 1j * np.sqrt(1 - zeta**2))
     # Lower residual: one fixed real pole at a fifth of the band's lower edge (VF's own real poles
-    # drift towards 0, an integrator that would give a Floquet multiplier of 1 in any cut).
+    # drift towards 0, an integrator that would give a Floquet multiplier of 1 in any cut). It takes
+    # part in VF already, so that VF does not make a heavily damped pair under the first mode do its job.
     rp = np.array([-2 * math.pi * lo / 5 / w0]) if lo > 0 else np.zeros(0)
-    if refine:
-        # In-band poles stay in band (modes); out-of-band ones stay outside and damped (residual).
-        for _ in range(2):
-            out = np.abs(cp) > 1.1
-            lower = np.where(out[:, None], [1.1, RESIDUAL_MIN_DAMPING], [lo / hi / 2, 1e-4])
-            upper = np.where(out[:, None], [20.0, 0.95], [1.1, 0.5])
-            cp = _vf.refine(s, ds, w, cp, rp, hysteretic, lower, upper)
-            n_before = cp.size
-            cp = _vf.prune(s, ds, w, cp, rp, hysteretic)
-            if cp.size == n_before:
-                break
-    cp = _without_unsupported_poles(cp, w0, start_f, start_w)
-    x, _ = _vf.residues(s, ds, w, cp, rp, hysteretic)
+    cp, _, _ = _vf.vector_fit(s, ds, w, cp, np.zeros(0), hysteretic, (lo / hi, 1.0), max_iterations=vf_iterations,
+                              fixed=rp)
+    # What the poles are refined against: the fitted points and, lightly weighted, zero response above
+    # the band, so that no residual term can hide a resonance there that the data cannot see (two
+    # upper residual poles with large opposite residues: invisible in the band, but the SD of the
+    # default cut found chatter at 35 kHz in them, 0.3 mm at any speed once its steps resolved it).
+    problem = _vf.FitData.of(*(np.concatenate(pair) for pair in
+                               zip((s, ds, w), _vf.beyond_band(ds.shape[1], BEYOND_BAND_WEIGHT))))
+
+    def supported(p, x):
+        return _supported(p, x, w0, (lo, hi), start_f, start_w)
+
+    cp, x = _refined(problem, cp, rp, hysteretic, lo / hi, supported) if refine else (cp, None)
+    if x is None:
+        x = _vf.residues(problem, cp, rp, hysteretic)[0]
+        keep = supported(cp, x)
+        if not keep.all():
+            cp = cp[keep]
+            x = _vf.residues(problem, cp, rp, hysteretic)[0]
     model = _assemble(x, cp, rp, hysteretic, present, scale, w0, (lo, hi), start_f, start_w)
     return _with_quality(model, f, h, mask)
 
 
-def _peak_modes(fn, peak_f, peak_w) -> np.ndarray:
-    """(n,) bool: the pole (natural frequencies fn (n,) Hz) nearest to each peak (peak_f, its half-power
-    width peak_w, Hz), in widths, if within 3 widths. Those are the modes; the others residual terms."""
+def _refined(problem, cp, rp, hysteretic: bool, band_lo: float, supported, rounds: int = 3):
+    """(poles, coefficients) after the variable-projection refinement (vector_fit.refine) of the
+    normalized complex poles cp. In-band poles (|p| ≤ 1) stay in the band [band_lo, 1] (modes),
+    out-of-band ones stay outside and damped (residual terms). After each round the poles the fit
+    does not need (vector_fit.needed) or that no peak supports (supported(poles, coefficients) → bool)
+    go, and the rest is refined again, until none goes, at most `rounds` times (then the coefficients
+    are None: not refined for the last pole set)."""
+    for _ in range(rounds):
+        out = np.abs(cp) > 1.0
+        lower = np.where(out[:, None], [1.05, RESIDUAL_MIN_DAMPING], [band_lo, 1e-4])
+        upper = np.where(out[:, None], [20.0, 0.95], [1.0, 0.5])
+        fit = _vf.refine(problem, cp, rp, hysteretic, lower, upper)
+        x = fit.projection.x
+        keep = _vf.needed(problem, fit.poles, rp, hysteretic, fit.projection) & supported(fit.poles, x)
+        if keep.all():
+            return fit.poles, x
+        cp = fit.poles[keep]
+    return cp, None
+
+
+def _peak_modes(fn, peak_f, peak_w, strength=None) -> np.ndarray:
+    """(n,) bool: for each peak (peak_f, its half-power width peak_w, Hz (k,)), the pole among those
+    (natural frequencies fn (n,) Hz) within 3 widths of it that accounts for it: the strongest there
+    (strength (n, k): each pole's |H| contribution at each peak), or without strength the nearest in
+    widths. Those are the modes; the others residual terms."""
     is_mode = np.zeros(fn.size, dtype=bool)
     if fn.size:
-        for fp, wp in zip(peak_f, peak_w):
+        for p, (fp, wp) in enumerate(zip(peak_f, peak_w)):
             d = np.abs(fn - fp) / wp
             d[is_mode] = np.inf
-            k = int(np.argmin(d))
-            if d[k] < 3:
-                is_mode[k] = True
+            near = d < 3
+            if near.any():
+                score = -d if strength is None else np.where(near, strength[:, p], -np.inf)
+                is_mode[int(np.argmax(np.where(near, score, -np.inf)))] = True
     return is_mode
 
 
-def _without_unsupported_poles(cp, w0, peak_f, peak_w):
-    """cp (normalized by w0) without the lightly damped poles that no peak of the data accounts for.
+def _strength(cp, x, w0, peak_f) -> np.ndarray:
+    """(Nc, k): max over entries of |r / (iω_p − p)| of each complex pole's pair (coefficients x (E, Nb),
+    normalized poles cp) at each peak frequency peak_f (k,) Hz: how much of each peak it makes."""
+    r = x[:, 0:2 * cp.size:2] + 1j * x[:, 1:2 * cp.size:2]  # (E, Nc)
+    s = 2j * math.pi * np.asarray(peak_f) / w0
+    return np.max(np.abs(r[:, :, None] / (s[None, None, :] - cp[None, :, None])), axis=0)
+
+
+def _supported(cp, x, w0, band, peak_f, peak_w) -> np.ndarray:
+    """(Nc,) bool: False for the lightly damped poles (ζ < RESIDUAL_MIN_DAMPING; normalized by w0;
+    coefficients x) that the data does not show: that account for no peak (_peak_modes) and lie
+    outside the band (lo, hi) Hz or are narrower (half-power width 2ζfn) than the fit's node spacing
+    there, so that they could sit between the fitted frequencies unseen. A lightly damped pole inside
+    the band and wide enough to be seen is a mode even without a peak of its own (one hidden by a
+    stronger neighbour: tool T2's 1860 Hz mode, whose loss cost the fit 1000×).
 
     Surplus starting poles (a refined, non-uniform frequency grid shows one mode as several peaks)
-    that prune keeps can settle at a bound: below the fitted band, where no data constrains them, at
-    ζ = 1e-4. The FRF hardly notices, the delay equation does: such a pole is a mode that chatters
-    at almost any depth (0.1 mm instead of 0.69 mm in the node's SD on the default case). A residual
-    term stands for heavily damped or out-of-band dynamics; lightly damped ones would show a peak."""
+    can settle at a bound: below the fitted band, where no data constrains them, or at its top
+    edge, at ζ ≈ 1e-4, or next to a mode with a negligible residue. The FRF hardly notices, the
+    delay equation does: such a pole is a mode that chatters at almost any depth (0.1 mm instead of
+    0.69 mm in the node's SD on the default case). The pole that accounts for a peak is the one whose
+    term is largest there (_peak_modes), so a weak surplus pole next to a mode cannot take its place."""
     fn = np.abs(cp) * w0 / (2 * math.pi)
     zeta = -cp.real / np.maximum(np.abs(cp), 1e-300)
-    keep = _peak_modes(fn, peak_f, peak_w) | (zeta >= 0.999 * RESIDUAL_MIN_DAMPING)
-    return cp[keep]
+    strength = None if x is None else _strength(cp, x, w0, peak_f)
+    spacing = np.array([_vf.node_spacing(v, peak_f, peak_w) for v in fn])
+    seen = (fn >= band[0]) & (fn <= band[1]) & (2 * zeta * fn >= spacing)
+    return _peak_modes(fn, peak_f, peak_w, strength) | seen | (zeta >= 0.999 * RESIDUAL_MIN_DAMPING)
 
 
 def _assemble(x, cp, rp, hysteretic, present, scale, w0, band, peak_f, peak_w) -> ModalModel:
-    """Normalized coefficients → ModalModel in SI units. Modes: the pole nearest (in half-power widths)
-    to each peak of the data, if within 3 widths; every other pole is a residual term."""
+    """Normalized coefficients → ModalModel in SI units. Modes: the pole that accounts for each peak of
+    the data (_peak_modes); every other pole is a residual term."""
     n_c, n_r = cp.size, rp.size
     res_c = np.zeros((n_c, 2, 2), dtype=complex)
     res_r = np.zeros((n_r, 2, 2), dtype=complex)
@@ -329,7 +384,7 @@ def _assemble(x, cp, rp, hysteretic, present, scale, w0, band, peak_f, peak_w) -
             g[i, j] = x[e, -1] * scale[e]
     poles_c, poles_r = cp * w0, rp * w0 + 0j
     fn = np.abs(poles_c) / (2 * math.pi)
-    is_mode = _peak_modes(fn, peak_f, peak_w)
+    is_mode = _peak_modes(fn, peak_f, peak_w, _strength(cp, x, w0, peak_f))
     order = np.argsort(fn[is_mode])
     mask = np.zeros((2, 2), dtype=bool)
     mask.flat[present] = True
@@ -347,19 +402,20 @@ def fit_quality(model: ModalModel, frequency_hz, H, entries=None):
     keep = f > 0
     f, h = f[keep], h[keep]
     hf = model.frf(f)
-    peaks = []
+    found = []  # (entry k, peak frequency, half-power width) of every peak of every present entry
     for k in np.flatnonzero(mask.ravel()):
-        i, j = divmod(int(k), 2)
+        found += [(int(k), fp, wp) for fp, wp in zip(*_vf.peaks(f, np.abs(h.reshape(-1, 4)[:, k])))]
+    model_peak = _model_peaks(model, found)
+    peaks = []
+    for (k, fp, wp), mp in zip(found, model_peak):
+        i, j = divmod(k, 2)
         mag = np.abs(h[:, i, j])
-        for fp, wp in zip(*_vf.peaks(f, mag)):
-            n0 = int(np.searchsorted(f, fp))
-            win = (f > fp - 3 * wp) & (f < fp + 3 * wp)
-            fine = np.linspace(fp - wp, fp + wp, 801)
-            mp = fine[np.argmax(np.abs(model.frf(fine)[:, i, j]))]
-            dmin, fmin = h[win, i, j].real.min(), hf[win, i, j].real.min()
-            peaks.append(PeakQuality(ENTRY_NAMES[k], float(f[n0]), float(mag[n0]), float(abs(hf[n0, i, j])),
-                                     float(abs(hf[n0, i, j]) / mag[n0] - 1), float(mp), float(dmin),
-                                     float(fmin), float((fmin - dmin) / abs(dmin))))
+        n0 = int(np.searchsorted(f, fp))
+        win = (f > fp - 3 * wp) & (f < fp + 3 * wp)
+        dmin, fmin = h[win, i, j].real.min(), hf[win, i, j].real.min()
+        peaks.append(PeakQuality(ENTRY_NAMES[k], float(f[n0]), float(mag[n0]), float(abs(hf[n0, i, j])),
+                                 float(abs(hf[n0, i, j]) / mag[n0] - 1), float(mp), float(dmin),
+                                 float(fmin), float((fmin - dmin) / abs(dmin))))
     env = _vf.envelope(f, np.abs(h[:, mask]).max(axis=1))
     err = np.abs(hf - h)[:, mask].max(axis=1) / np.maximum(env, 1e-300)
     fn = np.sort(model.natural_frequency_hz)
@@ -371,6 +427,24 @@ def fit_quality(model: ModalModel, frequency_hz, H, entries=None):
             bands.append(BandQuality(float(a), float(b), float(np.sqrt(np.mean(err[sel] ** 2))),
                                      float(err[sel].max())))
     return tuple(peaks), tuple(bands)
+
+
+def _model_peaks(model: ModalModel, found) -> np.ndarray:
+    """The model's own maximum (Hz) of entry k within fp ± wp for each (k, fp, wp) in found, to
+    wp/400: a grid of 41 frequencies, then one of 41 around its best point."""
+    if not found:
+        return np.zeros(0)
+    poles, res = model._all_poles()
+    k, fp, wp = (np.array(c) for c in zip(*found))
+    lo, hi = fp - wp, fp + wp
+    for _ in range(2):
+        grid = np.linspace(lo, hi, 41, axis=1)  # (K, 41)
+        g = np.reciprocal(2j * math.pi * grid[:, :, None] - poles[None, None, :])
+        mag = np.abs(np.einsum("kgp,pk->kg", g, res.reshape(-1, 4)[:, k]))
+        top = grid[np.arange(k.size), np.argmax(mag, axis=1)]
+        step = grid[:, 1] - grid[:, 0]
+        lo, hi = np.maximum(top - step, fp - wp), np.minimum(top + step, fp + wp)
+    return top
 
 
 def _with_quality(model, f, h, mask):

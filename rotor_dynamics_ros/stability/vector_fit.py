@@ -1,32 +1,55 @@
-"""Numerical core of the modal fit (modal_fit.py): relaxed vector fitting and a variable-projection
-refinement of the poles.
+"""Numerical core of the modal fit (modal_fit.py): the frequencies fitted and their weights, relaxed
+vector fitting, a variable-projection refinement of the poles, and pruning.
 
 Model fitted, on normalized Laplace variable s = iω/ω0 and normalized data:
     F_e(s) ≈ Σ_pairs [c'(1/(s−p) + 1/(s−p̄)) + c''(i/(s−p) − i/(s−p̄))] + Σ_real c/(s−a) − i g
-one real coefficient vector per present FRF entry e, common poles. The pair columns give the residue
-r = c' + i c'' at p and r̄ at p̄, i.e. a real (causal) system; −i g is the hysteretic background
-(frequency domain only, see modal_fit.py).
+one real coefficient vector x_e per present FRF entry e, common poles. The pair columns give the
+residue r = c' + i c'' at p and r̄ at p̄, i.e. a real (causal) system; −i g is the hysteretic
+background (frequency domain only, see modal_fit.py).
+
+Cost of refine, needed and residues, the coefficients solved exactly for fixed poles:
+    cost(poles) = ½ Σ_e min_x ‖w_e ⊙ (F_e − B x)‖² + λ‖x‖²        (B: basis(), w_e: weights())
+The ridge λ = RIDGE only keeps the least squares full rank when two poles nearly coincide (so that
+R⁻¹ exists for needed() and _gauss_newton()); a coefficient of 1 costs 1e-11 against a fit's ~1e-6.
+
+The frequencies (fit_frequencies): a few hundred nodes, dense in each peak's half-power band where
+the FRF changes, thinning with the distance from it, a few per cent of f apart elsewhere, placed by
+the peaks and not by the data's sampling; the √Δf in the weights makes the cost a quadrature of an
+integral over frequency. So two samplings of one FRF give one fit, and a few hundred nodes do what
+thousands of samples did (the poles agree to 2e-5 between 0.5 Hz and 0.02 Hz data).
 
 Vector fitting: Gustavsen & Semlyen (1999), IEEE Trans. Power Deliv. 14:1052, with the relaxed
 non-triviality constraint of Gustavsen (2006), IEEE Trans. Power Deliv. 21:1587, and the QR
-("fast VF") reduction of Deschrijver et al. (2008). Refinement: variable projection (Golub & Pereyra
-1973) with Kaufman's Jacobian, poles parametrized so that they stay stable.
+("fast VF") reduction of Deschrijver et al. (2008), iterated until the modes stop moving.
+Refinement: variable projection (Golub & Pereyra 1973) with the full Golub–Pereyra Jacobian, poles
+parametrized by (ln ωn, ln ζ) within bounds, minimized by a bounded Levenberg–Marquardt (Nielsen's
+damping update, a step-length cap) on the Gauss–Newton matrix. refine_reference minimizes the same
+cost with scipy's least_squares and a finite-difference Jacobian: slow, and there to check refine.
+
+Speed: one Householder QR (R only) of the weighted basis per entry and pole set gives the
+coefficients, the residual, the Gauss–Newton matrix (_gauss_newton, with Qᵀ = R⁻ᵀAᵀ) and, by
+downdating, the cost without any subset of the poles (needed): no re-solve per trial.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
-from scipy.optimize import least_squares
+import scipy.linalg
+import scipy.linalg.lapack
 from scipy.signal import find_peaks, peak_widths
+
+RIDGE = 1e-11  # λ of the cost (module docstring), on coefficients of data normalized to 1
 
 
 def basis(s, cp, rp, hysteretic: bool) -> np.ndarray:
     """Columns (n, 2·len(cp) + len(rp) + hysteretic), complex; see the module docstring."""
-    a = 1.0 / (s[:, None] - cp[None, :])
-    b = 1.0 / (s[:, None] - np.conj(cp)[None, :])
+    a = np.reciprocal(s[:, None] - cp[None, :])
+    b = np.reciprocal(s[:, None] - np.conj(cp)[None, :])
     pair = np.empty((s.size, 2 * cp.size), dtype=complex)
     pair[:, 0::2] = a + b
     pair[:, 1::2] = 1j * (a - b)
-    cols = [pair, 1.0 / (s[:, None] - rp[None, :])]
+    cols = [pair, np.reciprocal(s[:, None] - rp[None, :])]
     if hysteretic:
         cols.append(np.full((s.size, 1), -1j))
     return np.hstack(cols)
@@ -37,21 +60,27 @@ def _realify(a: np.ndarray) -> np.ndarray:
     return np.concatenate([a.real, a.imag], axis=0)
 
 
-def relocate(s, F, w, cp, rp, hysteretic: bool):
+# ---------------- vector fitting ----------------
+def relocate(s, F, w, cp, rp, hysteretic: bool, fixed=np.zeros(0)):
     """One relaxed VF pole relocation. s (n,), F (n, E) data, w (n, E) real weights; poles cp (Nc,)
-    with Im > 0, rp (Nr,) real < 0. Returns the new (cp, rp); unstable poles are reflected."""
+    with Im > 0, rp (Nr,) real < 0; fixed: real poles that take part in the fit but are not
+    relocated (in the numerator's basis, not in σ's). Returns the new (cp, rp); unstable poles are
+    reflected."""
     n, n_e = F.shape
     phi = basis(s, cp, rp, False)
     n2 = phi.shape[1]
-    num = np.hstack([phi, np.ones((n, 1))] + ([np.full((n, 1), -1j)] if hysteretic else []))
+    num = np.hstack([phi, np.reciprocal(s[:, None] - np.asarray(fixed, float)[None, :]), np.ones((n, 1))]
+                    + ([np.full((n, 1), -1j)] if hysteretic else []))
+    sig = np.hstack([phi, np.ones((n, 1))])
     k0 = num.shape[1]
+    num_r, wr = _realify(num), np.concatenate([w, w])
     rows = []
+    a = np.empty((2 * n, k0 + n2 + 1))
     for e in range(n_e):
-        we = w[:, e][:, None]
-        sig = np.hstack([phi, np.ones((n, 1))])
-        a = _realify(np.hstack([we * num, -(we * F[:, e][:, None]) * sig]))
-        r = np.linalg.qr(a, mode="r")
-        rows.append(r[k0:k0 + n2 + 1, k0:k0 + n2 + 1])
+        a[:, :k0] = wr[:, e, None] * num_r
+        a[:, k0:] = wr[:, e, None] * _realify(-F[:, e, None] * sig)
+        r = scipy.linalg.lapack.dgeqrf(a)[0]
+        rows.append(np.triu(r[k0:k0 + n2 + 1, k0:k0 + n2 + 1]))
     # Relaxation (Gustavsen 2006): Re Σ σ(s_i) = n replaces σ(∞) = 1, scaled like the data rows.
     scale = np.linalg.norm(w * F) / n
     relax = np.concatenate([phi.real.sum(axis=0), [n]]) * scale
@@ -78,15 +107,87 @@ def relocate(s, F, w, cp, rp, hysteretic: bool):
     return np.sort_complex(z[(~is_real) & (z.imag > 0)]), np.sort(z[is_real].real)
 
 
-def residues(s, F, w, cp, rp, hysteretic: bool):
-    """Linear least squares for the coefficients with fixed poles, per entry. F (n, E) data, w (n, E)
-    row weights. Returns (X (E, Nb) real, model (n, E) complex)."""
-    b = basis(s, cp, rp, hysteretic)
-    x = np.stack([np.linalg.lstsq(_realify(w[:, e, None] * b), _realify(w[:, e] * F[:, e]), rcond=None)[0]
-                  for e in range(F.shape[1])])
+def vector_fit(s, F, w, cp, rp, hysteretic: bool, band=(0.0, np.inf), max_iterations: int = 12,
+               tol: float = 1e-4, fixed=np.zeros(0)):
+    """Relocate (cp, rp) until the lightly damped poles (ζ < 0.05) inside band (lo, hi) (|p|,
+    normalized), the modes, move by no more than tol relative to their size, at most max_iterations
+    times. The other poles (residual terms) are left to the refinement: VF moves them on, or turns a
+    heavily damped pair into two real poles and back, long after the modes have settled.
+    Returns (cp, rp, iterations)."""
+    def modes(p):
+        return p[(np.abs(p) >= band[0]) & (np.abs(p) <= band[1]) & (-p.real < 0.05 * np.abs(p))]
+
+    for it in range(1, max_iterations + 1):
+        new_cp, rp = relocate(s, F, w, cp, rp, hysteretic, fixed)
+        old, now = modes(cp), modes(new_cp)
+        cp = new_cp
+        if old.size == now.size and (old.size == 0 or np.all(
+                np.min(np.abs(now[:, None] - old[None, :]), axis=1) <= tol * np.abs(now))):
+            break
+    return cp, rp, it
+
+
+# ---------------- the linear least squares for fixed poles ----------------
+@dataclass(frozen=True)
+class FitData:
+    """What the poles are fitted to: s (n,) normalized iω, F (n, E) data, w (n, E) real row weights;
+    wr (E, 2n) the weights per realified row, yr (E, 2n) the realified weighted data."""
+
+    s: np.ndarray
+    F: np.ndarray
+    w: np.ndarray
+    wr: np.ndarray
+    yr: np.ndarray
+
+    @classmethod
+    def of(cls, s, F, w) -> "FitData":
+        s, F, w = np.asarray(s), np.asarray(F), np.asarray(w, float)
+        return cls(s, F, w, np.concatenate([w, w]).T.copy(), _realify(w * F).T.copy())
+
+
+@dataclass(frozen=True)
+class Projection:
+    """The ridge least squares of every entry for one pole set (module docstring), E entries, Nb
+    basis columns, m = 2n + Nb rows: a (E, m, Nb) the realified weighted basis [w_e ⊙ B; √λ I];
+    rinv (E, Nb, Nb) the inverse of its R factor; x (E, Nb) the coefficients; res (E, m) the residual;
+    cost = ½ Σ‖res‖²."""
+
+    a: np.ndarray
+    rinv: np.ndarray
+    x: np.ndarray
+    res: np.ndarray
+    cost: float
+
+
+def project(data: FitData, b, ridge: float = RIDGE) -> Projection:
+    """Projection for the basis b (n, Nb). Per entry one Householder QR of [A_e | y_e] (R only: its
+    last column is Qᵀy, so no Q is formed); the residual is then y − A x."""
+    n_e, n_b = data.yr.shape[0], b.shape[1]
+    br = _realify(b)
+    a = np.empty((n_e, br.shape[0] + n_b, n_b))
+    a[:, :br.shape[0]] = data.wr[:, :, None] * br[None]
+    a[:, br.shape[0]:] = np.sqrt(ridge) * np.eye(n_b)
+    y = np.zeros((n_e, a.shape[1]))
+    y[:, :br.shape[0]] = data.yr
+    rinv = np.empty((n_e, n_b, n_b))
+    qty = np.empty((n_e, n_b))
+    for e in range(n_e):
+        qr = scipy.linalg.lapack.dgeqrf(np.column_stack([a[e], y[e]]))[0]
+        rinv[e] = scipy.linalg.solve_triangular(np.triu(qr[:n_b, :n_b]), np.eye(n_b), check_finite=False)
+        qty[e] = qr[:n_b, n_b]
+    x = np.matmul(rinv, qty[:, :, None])[:, :, 0]
+    res = y - np.matmul(a, x[:, :, None])[:, :, 0]
+    return Projection(a, rinv, x, res, 0.5 * float(np.sum(res * res)))
+
+
+def residues(data: FitData, cp, rp, hysteretic: bool, ridge: float = RIDGE):
+    """Coefficients with fixed poles, per entry: (X (E, Nb) real, model (n, E) complex)."""
+    b = basis(data.s, cp, rp, hysteretic)
+    x = project(data, b, ridge).x
     return x, b @ x.T
 
 
+# ---------------- refinement of the poles ----------------
 def _unpack(theta):
     """θ = (ln ωn, ln ζ) per complex pole → poles (Nc,)."""
     wn, zeta = np.exp(theta[0::2]), np.exp(theta[1::2])
@@ -100,110 +201,186 @@ def _pack(cp):
     return th
 
 
-def refine(s, F, w, cp, rp, hysteretic: bool, lower, upper, max_nfev: int = 60):
-    """Variable projection: minimize ‖w (F − B(poles) X)‖ over the complex poles cp, X eliminated;
-    the real poles rp stay fixed. F (n, E), w (n, E) per-entry row weights; lower, upper (Nc, 2):
-    bounds on (ωn, ζ) of each pole (trust-region reflective). Unbounded, the poles the fit uses for
-    its background run off to undamped poles just above the band.
+def _gauss_newton(data: FitData, theta, proj: Projection):
+    """(gradient (P,), Gauss–Newton matrix (P, P)) of the cost over θ (P = 2 Nc) at the projection
+    proj of the poles _unpack(θ): Jᵀres and JᵀJ with the full Golub–Pereyra Jacobian
+    J_e = −(P⊥ D x_e + Q R⁻ᵀ Dᵀ res_e), D = ∂[w_e ⊙ B]/∂θ, summed over the entries e:
+        JᵀJ = (Dx)ᵀ(Dx) − (QᵀDx)ᵀ(QᵀDx) + (R⁻ᵀDᵀres)ᵀ(R⁻ᵀDᵀres)   (P⊥Q = 0),   Jᵀres = −(Dx)ᵀres,
+    with Qᵀ = R⁻ᵀAᵀ. Each θ_k moves only the two columns of its pole, so D x_e and Dᵀ res_e are
+    column scalings of the derivative columns."""
+    cp = _unpack(theta)
+    n2 = data.yr.shape[1]
+    pole = np.repeat(np.arange(cp.size), 2)  # the pole of each θ_k
+    zeta = np.exp(theta[1::2])
+    # ∂p/∂ln ωn = p; ∂p/∂ln ζ = ωn ζ (−1 − iζ/√(1−ζ²))
+    dp = np.stack([cp, np.abs(cp) * zeta * (-1 - 1j * zeta / np.sqrt(1 - zeta**2))], axis=1).ravel()
+    s = data.s[:, None]
+    a2 = dp / (s - cp[pole]) ** 2  # ∂/∂θ of 1/(s − p)
+    b2 = np.conj(dp) / (s - np.conj(cp[pole])) ** 2  # of 1/(s − p̄)
+    g_re = data.wr[:, :, None] * _realify(a2 + b2)[None]  # (E, 2n, P): ∂θ of the pair's column c'
+    g_im = data.wr[:, :, None] * _realify(1j * (a2 - b2))[None]  # … and c''
+    x, res = proj.x, proj.res[:, :n2]
+    u = g_re * x[:, None, 2 * pole] + g_im * x[:, None, 2 * pole + 1]  # D x_e (its ridge rows are 0)
+    v = np.zeros((x.shape[0], x.shape[1], theta.size))  # Dᵀ res_e
+    cols = np.arange(theta.size)
+    v[:, 2 * pole, cols] = np.matmul(res[:, None, :], g_re)[:, 0]
+    v[:, 2 * pole + 1, cols] = np.matmul(res[:, None, :], g_im)[:, 0]
+    rinv_t = np.swapaxes(proj.rinv, 1, 2)
+    qu = np.matmul(rinv_t, np.matmul(np.swapaxes(proj.a[:, :n2], 1, 2), u))
+    rv = np.matmul(rinv_t, v)
+    ut = np.swapaxes(u, 1, 2)
+    gn = (np.matmul(ut, u) - np.matmul(np.swapaxes(qu, 1, 2), qu) + np.matmul(np.swapaxes(rv, 1, 2), rv)).sum(axis=0)
+    grad = -np.matmul(ut, res[:, :, None])[:, :, 0].sum(axis=0)
+    return grad, 0.5 * (gn + gn.T)
 
-    Jacobian: the full Golub–Pereyra one; Kaufman's approximation drops a term and stalls here (the
-    residual of a viscous model of hysteretic data is not small).
+
+@dataclass(frozen=True)
+class RefineResult:
+    """poles (Nc,) normalized; cost at them; evaluations (projections made); iterations (accepted
+    steps); projection: the Projection at the poles (for the coefficients)."""
+
+    poles: np.ndarray
+    cost: float
+    evaluations: int
+    iterations: int
+    projection: Projection
+
+
+def refine(data: FitData, cp, rp, hysteretic: bool, lower, upper, *, ridge: float = RIDGE,
+           max_evaluations: int = 40, ftol: float = 1e-3, xtol: float = 1e-8) -> RefineResult:
+    """Variable projection: minimize the cost (module docstring) over the complex poles cp, the
+    coefficients eliminated; the real poles rp stay fixed. lower, upper (Nc, 2): bounds on (ωn, ζ)
+    of each pole. Unbounded, the poles the fit uses for its background run off to undamped poles
+    just above the band.
+
+    Bounded Levenberg–Marquardt on the Gauss–Newton matrix (_gauss_newton; Kaufman's approximation
+    drops a term and stalls here: the residual of a viscous model of hysteretic data is not small).
+    A parameter at its bound whose gradient points outward is held for the step. Stops when an
+    accepted step lowers the cost by less than ftol (relative) or moves θ by less than xtol.
     """
-    n_c, n_e = cp.size, F.shape[1]
-    rhs = [_realify(w[:, e] * F[:, e]) for e in range(n_e)]
-    cache = {}
+    lo, hi = np.log(np.asarray(lower, float)).ravel(), np.log(np.asarray(upper, float)).ravel()
+    theta = np.clip(_pack(cp), lo + 1e-9, hi - 1e-9)
 
-    def solve(theta):
-        key = theta.tobytes()
-        if key not in cache:
-            cpx = _unpack(theta)
-            b = basis(s, cpx, rp, hysteretic)
-            per = []
-            for e in range(n_e):
-                q, r = np.linalg.qr(_realify(w[:, e, None] * b))
-                qb = q.T @ rhs[e]
-                per.append((q, r, np.linalg.solve(r, qb), rhs[e] - q @ qb))
-            cache.clear()
-            cache[key] = (cpx, per)
-        return cache[key]
+    def evaluate(th):
+        return project(data, basis(data.s, _unpack(th), rp, hysteretic), ridge)
 
-    def fun(theta):
-        return np.concatenate([p[3] for p in solve(theta)[1]])
+    proj = evaluate(theta)
+    evaluations, iterations = 1, 0
+    grad, gn = _gauss_newton(data, theta, proj)
+    mu, nu = 1e-3, 2.0
+    radius, good = 1.0, 2
+    while evaluations < max_evaluations:
+        held = ((theta <= lo) & (grad > 0)) | ((theta >= hi) & (grad < 0))
+        free = ~held
+        h = gn[np.ix_(free, free)]
+        diag = np.maximum(np.diag(h), 1e-12 * max(np.diag(h).max(), 1e-300))
+        step = np.zeros_like(theta)
+        try:
+            step[free] = scipy.linalg.solve(h + mu * np.diag(diag), -grad[free], assume_a="pos",
+                                            check_finite=False)
+        except np.linalg.LinAlgError:
+            mu, nu = mu * nu, 2 * nu
+            continue
+        if np.max(np.abs(step)) > radius:
+            step *= radius / np.max(np.abs(step))
+        trial = np.clip(theta + step, lo, hi)
+        step = trial - theta
+        predicted = -(grad @ step + 0.5 * step @ gn @ step)
+        if not predicted > 0:
+            if np.max(np.abs(step)) < xtol:
+                break
+            mu, nu = mu * nu, 2 * nu
+            continue
+        new = evaluate(trial)
+        evaluations += 1
+        gain = (proj.cost - new.cost) / predicted
+        if gain <= 0:
+            radius, good = 0.5 * np.max(np.abs(step)), 0
+        elif gain > 0.75:
+            good += 1
+            if good >= 2:  # not straight back to the step that failed
+                radius = max(radius, 2 * np.max(np.abs(step)))
+        if gain > 0:
+            decrease = proj.cost - new.cost
+            theta, proj = trial, new
+            iterations += 1
+            mu *= max(1 / 3, 1 - (2 * gain - 1) ** 3)
+            nu = 2.0
+            if decrease <= ftol * proj.cost or np.max(np.abs(step)) < xtol:
+                break
+            grad, gn = _gauss_newton(data, theta, proj)
+        else:
+            mu, nu = mu * nu, 2 * nu
+    return RefineResult(_unpack(theta), proj.cost, evaluations, iterations, proj)
 
-    def jac(theta):
-        cpx, per = solve(theta)
-        a2 = (1.0 / (s[:, None] - cpx[None, :])) ** 2  # ∂/∂p of 1/(s−p)
-        b2 = (1.0 / (s[:, None] - np.conj(cpx)[None, :])) ** 2
-        zeta = np.exp(theta[1::2])
-        out = np.empty((sum(p[3].size for p in per), 2 * n_c))
-        for j in range(n_c):
-            plus, minus = a2[:, j] + b2[:, j], 1j * (a2[:, j] - b2[:, j])
-            # ∂p/∂ln ωn = p; ∂p/∂ln ζ = ωn ζ (−1 − iζ/√(1−ζ²))
-            dps = (cpx[j], np.abs(cpx[j]) * zeta[j] * (-1 - 1j * zeta[j] / np.sqrt(1 - zeta[j] ** 2)))
-            for k, dp in enumerate(dps):
-                # ∂(pair columns)/∂Re p = (a² + b², i(a² − b²)); ∂/∂Im p = (i(a² − b²), −(a² + b²))
-                d1, d2 = dp.real * plus + dp.imag * minus, dp.real * minus - dp.imag * plus
-                blocks = []
-                for e, (q, r, x, res) in enumerate(per):
-                    g1, g2 = _realify(w[:, e] * d1), _realify(w[:, e] * d2)
-                    g = g1 * x[2 * j] + g2 * x[2 * j + 1]
-                    v = np.zeros(r.shape[0])
-                    v[2 * j], v[2 * j + 1] = g1 @ res, g2 @ res
-                    # Golub–Pereyra: ∂r/∂θ = −(P⊥ D x + A⁺ᵀ Dᵀ r), A⁺ᵀ = Q R⁻ᵀ
-                    blocks.append(-(g - q @ (q.T @ g) + q @ np.linalg.solve(r.T, v)))
-                out[:, 2 * j + k] = np.concatenate(blocks)
-        return out
+
+def refine_reference(data: FitData, cp, rp, hysteretic: bool, lower, upper, *, ridge: float = RIDGE):
+    """Reference for refine, slow: the same cost minimized by scipy's trust-region reflective
+    least_squares with a finite-difference Jacobian and tight tolerances. Returns the poles."""
+    from scipy.optimize import least_squares
 
     lo, hi = np.log(np.asarray(lower, float)).ravel(), np.log(np.asarray(upper, float)).ravel()
-    theta0 = np.clip(_pack(cp), lo + 1e-9, hi - 1e-9)
-    sol = least_squares(fun, theta0, jac=jac, method="trf", bounds=(lo, hi), max_nfev=max_nfev,
-                        xtol=1e-10, ftol=1e-12, x_scale="jac")
+
+    def fun(theta):
+        return project(data, basis(data.s, _unpack(theta), rp, hysteretic), ridge).res.ravel()
+
+    sol = least_squares(fun, np.clip(_pack(cp), lo + 1e-9, hi - 1e-9), method="trf", bounds=(lo, hi),
+                        xtol=1e-12, ftol=1e-12, gtol=1e-12, x_scale="jac", max_nfev=2000)
     return _unpack(sol.x)
 
 
-def prune(s, F, w, cp, rp, hysteretic: bool, tol: float = 0.01):
-    """Drop complex poles the fit does not need: one pass, weakest first; a pole goes if the weighted
-    cost without it stays within (1 + tol) of the cost with all poles. Surplus starting poles (one
-    mode seen as several peaks in different entries) end up as duplicates; each costs states in the SD."""
-    def cost(c):
-        _, m = residues(s, F, w, c, rp, hysteretic)
-        return float(np.sum((w * np.abs(m - F)) ** 2))
+def needed(data: FitData, cp, rp, hysteretic: bool, proj: Projection | None = None, tol: float = 0.01,
+           ridge: float = RIDGE) -> np.ndarray:
+    """(Nc,) bool: the complex poles the fit needs. One pass, weakest first; a pole goes if the cost
+    without it (and without those gone before) stays within (1 + tol) of the cost with all poles.
+    Surplus starting poles (one mode seen as several peaks in different entries) end up as
+    duplicates; each costs states in the SD. proj: the Projection at these poles, if at hand.
 
-    x, _ = residues(s, F, w, cp, rp, hysteretic)
-    b = basis(s, cp, rp, False)
-    contrib = [np.max(np.abs(w * (b[:, 2 * j:2 * j + 2] @ x[:, 2 * j:2 * j + 2].T))) for j in range(cp.size)]
-    ref = cost(cp)
+    The cost without a set S of columns is the full one plus ½ Σ_e x_S,eᵀ [(AᵀA)⁻¹]_SS⁻¹ x_S,e
+    (A the weighted basis with its ridge rows; (AᵀA)⁻¹ = R⁻¹R⁻ᵀ from the QR the fit already has):
+    exact, so no re-solve per trial."""
+    b = basis(data.s, cp, rp, hysteretic)
+    proj = project(data, b, ridge) if proj is None else proj
+    cov = proj.rinv @ np.swapaxes(proj.rinv, 1, 2)  # (E, Nb, Nb)
+
+    def cost_without(gone):
+        cols = np.sort(np.concatenate([[2 * j, 2 * j + 1] for j in gone]))
+        block = cov[:, cols[:, None], cols[None, :]]
+        return proj.cost + 0.5 * float(sum(x @ np.linalg.solve(c, x) for x, c in zip(proj.x[:, cols], block)))
+
+    contrib = [np.max(np.abs(data.w * (b[:, 2 * j:2 * j + 2] @ proj.x[:, 2 * j:2 * j + 2].T)))
+               for j in range(cp.size)]
     keep = np.ones(cp.size, bool)
     for k in np.argsort(contrib):
-        trial = keep.copy()
-        trial[k] = False
-        if cost(cp[trial]) <= ref * (1 + tol):
-            keep = trial
-    return cp[keep]
+        if cost_without(list(np.flatnonzero(~keep)) + [k]) <= proj.cost * (1 + tol):
+            keep[k] = False
+    return keep
 
 
 # ---------------- data preparation for modal_fit ----------------
 def envelope(f, mag, rel: float = 0.04) -> np.ndarray:
-    """max of mag (n,) over [f/(1+rel), f(1+rel)], on a log grid of windows (then per point)."""
+    """max of mag (n,) or (n, E) (per column) over [f/(1+rel), f(1+rel)] at each f (n,)."""
     lo = np.searchsorted(f, f / (1 + rel))
     hi = np.searchsorted(f, f * (1 + rel), side="right")
-    # A sparse table answers the n range-max queries in O(n log n).
-    table = [mag]
-    while (1 << len(table)) <= mag.size:
-        prev, h = table[-1], 1 << (len(table) - 1)
-        table.append(np.maximum(prev[:-h], prev[h:]))
     length = np.maximum(hi - lo, 1)
     k = np.floor(np.log2(length)).astype(int)
+    # A sparse table (maxima over 2^j samples) answers the n range-max queries in O(n log n).
+    table = [mag]
+    while len(table) <= k.max():
+        prev, h = table[-1], 1 << (len(table) - 1)
+        table.append(np.maximum(prev[:-h], prev[h:]))
     out = np.empty_like(mag)
     for kk in np.unique(k):
-        sel = k == kk
+        sel = np.flatnonzero(k == kk)
         t = table[kk]
         out[sel] = np.maximum(t[lo[sel]], t[hi[sel] - (1 << kk)])
     return out
 
 
-def peaks(f, mag):
-    """(frequency, half-power width) of the resonance peaks of one entry's |H|."""
+def peaks(f, mag, interpolate: bool = False):
+    """(frequency, half-power width) of the resonance peaks of one entry's |H|: the sample maxima, or
+    with interpolate the vertex of the parabola in ln|H| through each maximum and its neighbours
+    (a peak's frequency independent of the sampling, for the fit's nodes)."""
     if mag.max() <= 0:
         return np.zeros(0), np.zeros(0)
     logm = np.log10(np.maximum(mag, mag.max() * 1e-12))
@@ -211,45 +388,117 @@ def peaks(f, mag):
     idx = idx[mag[idx] > 1e-3 * mag.max()]
     if idx.size == 0:
         return np.zeros(0), np.zeros(0)
-    w = peak_widths(mag, idx, rel_height=1 - 2 ** -0.5)[0] * np.gradient(f)[idx]
-    return f[idx], np.maximum(w, 2 * np.gradient(f)[idx])
+    # half-power crossings interpolated between samples, so that a non-uniform grid gives widths in Hz
+    _, _, left, right = peak_widths(mag, idx, rel_height=1 - 2 ** -0.5)
+    at = np.arange(f.size)
+    w = np.interp(right, at, f) - np.interp(left, at, f)
+    fp = f[idx]
+    if interpolate:
+        inner = (idx > 0) & (idx < f.size - 1)
+        i = idx[inner]
+        x0, x1, x2 = f[i - 1] - f[i], 0.0, f[i + 1] - f[i]
+        y0, y1, y2 = logm[i - 1], logm[i], logm[i + 1]
+        # vertex of the parabola through (x0, y0), (0, y1), (x2, y2)
+        num = x0**2 * (y1 - y2) + x2**2 * (y0 - y1)
+        den = 2 * (x0 * (y1 - y2) + x2 * (y0 - y1))
+        shift = np.where(den != 0, num / np.where(den != 0, den, 1), 0.0)
+        fp = fp.copy()
+        fp[inner] = f[i] + np.clip(shift, x0, x2)
+    return fp, np.maximum(w, 2 * np.median(np.diff(f)))
 
 
-def select(f, peak_f, peak_w, max_points: int) -> np.ndarray:
-    """Indices of the points to fit: all if few, else a uniform subset plus ≥ 12 points per half-power
-    width within ±6 widths of each peak."""
-    if f.size <= max_points:
-        return np.arange(f.size)
-    keep = np.zeros(f.size, dtype=bool)
-    keep[np.linspace(0, f.size - 1, max_points // 2).astype(int)] = True
-    for fp, w in zip(peak_f, peak_w):
-        target = np.linspace(fp - 6 * w, fp + 6 * w, 145)
-        keep[np.clip(np.searchsorted(f, target), 0, f.size - 1)] = True
-    return np.flatnonzero(keep)
+# Node spacing of fit_frequencies: near a peak of half-power width b it is b / PER_WIDTH, growing as
+# SPREAD × the distance from the peak, and at most BACKGROUND × f anywhere.
+PER_WIDTH, SPREAD, BACKGROUND = 8.0, 0.25, 0.02
+INTERPOLATE_BELOW = 1 / 16  # data spacing / node spacing under which the data is interpolated
 
 
-def weights(f, data, idx, peak_f, peak_w, floor):
-    """Row weights (len(idx), E) per entry at the selected points idx: √Δf (an integral, whatever the
-    sampling) / the entry's envelope (each peak counts, however small) × √(0.1 + Σ Lorentzians 3
-    half-power widths wide around every entry's peaks: chatter happens near any mode, and every entry
-    enters the stability), so that the peaks, not the static region or the band edge, decide."""
-    fs = f[idx]
-    dfw = np.gradient(fs)
-    out = np.empty((idx.size, data.shape[1]))
-    lor = sum(1.0 / (1.0 + ((fs - a) / (3.0 * b)) ** 2) for a, b in zip(peak_f, peak_w))
-    for e in range(data.shape[1]):
-        env = envelope(f, np.abs(data[:, e]))[idx]
-        out[:, e] = np.sqrt(dfw / dfw.mean() * (0.1 + lor)) / np.maximum(env, floor[e])
+def node_spacing(x: float, peak_f, peak_w) -> float:
+    """The fit's node spacing (Hz) at frequency x (Hz), given the peaks (peak_f, peak_w (k,) Hz)."""
+    out = BACKGROUND * x
+    for fp, b in zip(peak_f, peak_w):
+        out = min(out, max(b / PER_WIDTH, SPREAD * abs(x - fp)))
     return out
 
 
+def fit_frequencies(f, peak_f, peak_w) -> np.ndarray:
+    """The frequencies (m,) the fit uses on the data's f (n,), and so the quadrature of its cost: in
+    steps of node_spacing, dense at the peaks where the FRF changes and sparse elsewhere (a few
+    hundred nodes), marched out from each peak (peak_f, peak_w (k,) Hz) to the midpoints between
+    peaks, and from the outer peaks to the band's edges. The nodes so depend on the nearby peaks only,
+    not on how the data is sampled, where the data is fine enough to be interpolated there (its
+    spacing ≤ INTERPOLATE_BELOW × the node spacing); elsewhere (near a narrow peak on a coarse grid)
+    a node moves to the nearest sample. Two samplings of one FRF are so fitted at the same
+    frequencies: the split of a close pair (x and y modes 2 Hz apart, 120 Hz wide) moved by 2e-4
+    between a 0.5 Hz and a 0.02 Hz grid when each kept samples of its own."""
+    lo, hi = float(f[0]), float(f[-1])
+    keep = (np.asarray(peak_f) > lo) & (np.asarray(peak_f) < hi)
+    pf, pw = [float(x) for x in np.asarray(peak_f)[keep]], [float(x) for x in np.asarray(peak_w)[keep]]
+
+    def march(start, stop, direction):
+        out, x = [], start
+        while True:
+            x += direction * node_spacing(x, pf, pw)
+            if direction * (x - stop) >= 0:
+                return out
+            out.append(x)
+
+    anchors = [lo] + pf + [hi]
+    nodes = [lo]
+    for a, b in zip(anchors[:-1], anchors[1:]):
+        mid = lo if a == lo else hi if b == hi else 0.5 * (a + b)
+        if a != lo:
+            nodes += [a] + march(a, mid, +1)
+        if b != hi:
+            nodes += march(b, mid, -1)
+    if not pf:
+        nodes += march(lo, hi, +1)
+    nodes = np.sort(np.array(nodes + [hi]))
+    spacing = np.array([node_spacing(x, pf, pw) for x in nodes])
+    k = np.clip(np.searchsorted(f, nodes), 1, f.size - 1)
+    fine = f[k] - f[k - 1] <= INTERPOLATE_BELOW * spacing
+    nearest = np.where(nodes - f[k - 1] < f[k] - nodes, f[k - 1], f[k])
+    return np.unique(np.where(fine, nodes, nearest))
+
+
+def at(f, values, x) -> np.ndarray:
+    """values (n, …) sampled at f (n,), linearly interpolated at x (m,) (exact at samples): (m, …)."""
+    v = np.asarray(values)
+    flat = v.reshape(v.shape[0], -1)
+    out = np.empty((x.size, flat.shape[1]), dtype=v.dtype)
+    for c in range(flat.shape[1]):
+        col = flat[:, c]
+        out[:, c] = np.interp(x, f, col.real) + (1j * np.interp(x, f, col.imag) if np.iscomplexobj(v) else 0)
+    return out.reshape((x.size,) + v.shape[1:])
+
+
+def weights(fs, env, peak_f, peak_w, floor):
+    """Row weights (m, E) per entry at the fitted frequencies fs (m,): √(Δf / the band) (an integral,
+    whatever the sampling) / the entry's envelope env (m, E) (envelope(); each peak counts, however
+    small) × √(0.1 + Σ Lorentzians 3 half-power widths wide around every entry's peaks: chatter
+    happens near any mode, and every entry enters the stability), so that the peaks, not the static
+    region or the band edge, decide. floor (E,): the smallest envelope counted."""
+    dfw = np.gradient(fs)
+    lor = sum(1.0 / (1.0 + ((fs - a) / (3.0 * b)) ** 2) for a, b in zip(peak_f, peak_w))
+    return np.sqrt(dfw / (fs[-1] - fs[0]) * (0.1 + lor))[:, None] / np.maximum(env, floor[None, :])
+
+
+def beyond_band(n_entries: int, weight: float):
+    """Points above the band, normalized (s = iω/ω_max): iω from 1.05 to 30 × the band's top, 10 %
+    apart, data 0, each weighted √(weight · Δ ln ω). Returns s (K,), F (K, E), w (K, E)."""
+    x = np.geomspace(1.05, 30.0, 36)
+    w = np.sqrt(weight * np.gradient(np.log(x)))
+    return 1j * x, np.zeros((x.size, n_entries)), np.repeat(w[:, None], n_entries, axis=1)
+
+
 def merge_peaks(peak_f, peak_w, f):
-    """One starting pole per mode: peaks of different entries within 2.5 samples (or 2 % of their
-    half-power width) are the same mode. Close x and y modes (8 Hz apart, 90 Hz wide) stay apart; a
+    """One starting pole per mode: peaks of different entries within 2.5 samples (the grid's median
+    spacing, so that a grid refined near the peaks merges as its base grid does) or 2 % of their
+    half-power width are the same mode. Close x and y modes (8 Hz apart, 90 Hz wide) stay apart; a
     surplus pole ends up as a residual term or with a negligible residue."""
     out_f, out_w = [], []
+    df = np.median(np.diff(f))
     for fp, w in zip(peak_f, peak_w):
-        df = np.interp(fp, f[1:], np.diff(f))
         if out_f and fp - out_f[-1] < max(0.02 * min(w, out_w[-1]), 2.5 * df):
             continue
         out_f.append(fp)
