@@ -73,18 +73,20 @@ def test_a_restart_reads_the_boundary_instead_of_computing_it(tmp_path):
 
 @pytest.mark.timeout(300)  # two boundaries and the SD's fits
 def test_a_restart_reads_the_sd_boundary_too(tmp_path):
-    """Where the delay equation answers (auto, the default interrupted cut) its boundary is stored beside
-    the zero-order one, and a restart reads both: the same answer, nothing computed."""
+    """Where the delay equation answers (auto, the default interrupted cut) its boundary is stored with the
+    zero-order boundary of its own fits beside it, and a restart reads it: the same answer, nothing
+    computed."""
     settings = Settings(**{**FAST, "stability_method": "auto", "speed_min_rpm": 15000.0, "speed_max_rpm": 20000.0})
     first = Pipeline(MODEL, settings, store=BoundaryStore(tmp_path))
     a = first.compute(18050.0, "T1")
-    assert a.recommendation.method == "sd" and first.sd.computations == 1 and first.store.saves == 2
+    assert a.recommendation.method == "sd" and first.sd.computations == 1 and first.store.saves == 1
     again = Pipeline(MODEL, settings, store=BoundaryStore(tmp_path))
     b = again.compute(18050.0, "T1")
-    assert again.boundary_computations == 0 and again.sd.computations == 0 and again.boundaries_loaded == 2
+    assert again.boundary_computations == 0 and again.sd.computations == 0 and again.boundaries_loaded == 1
     assert b.recommendation == a.recommendation
     for name in ("depth_limit_m", "chatter_frequency_hz"):
         np.testing.assert_array_equal(getattr(a.lobes.boundary, name), getattr(b.lobes.boundary, name))
+        np.testing.assert_array_equal(getattr(a.lobes.zoa, name), getattr(b.lobes.zoa, name))
     np.testing.assert_array_equal(a.lobes.kind, b.lobes.kind)
     np.testing.assert_array_equal(a.lobes.fragile, b.lobes.fragile)
 

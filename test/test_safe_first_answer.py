@@ -79,7 +79,7 @@ def test_every_answer_on_an_interrupted_cut_is_sd_the_first_included(ros_context
     files = sorted(Path(tmp_path / "sessions").rglob("*.mcap"))
     assert files
     methods = []
-    with AnyReader([f.parent for f in files[:1]]) as reader:
+    with AnyReader(files[:1]) as reader:
         conns = [c for c in reader.connections if c.topic.endswith("stable_depth")]
         for conn, _, raw in reader.messages(connections=conns):
             methods.append(reader.deserialize(raw, conn.msgtype).method)

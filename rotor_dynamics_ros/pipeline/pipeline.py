@@ -44,8 +44,9 @@ from .work import Cancelled, assembly_cache_entries, lobe_problem
 __all__ = ["BoundaryInterrupted", "Pipeline", "PipelineResult", "MIN_LOBE_SPEED_RPM"]
 
 MIN_NODE_STEP = 0.125  # finest FRF-speed interval, relative to frf_speed_step_rpm (see Pipeline.boundary)
-SD_FORMAT = 2  # the stored SD boundary: its layout and the search that made it (part of its key)
-SD_ARRAYS = ("speed_rpm", "depth_limit_m", "chatter_frequency_hz", "multiplier", "kind", "fragile", "step_counts")
+SD_FORMAT = 3  # the stored SD boundary: its layout and the search that made it (part of its key)
+SD_ARRAYS = ("speed_rpm", "depth_limit_m", "chatter_frequency_hz", "multiplier", "kind", "fragile", "step_counts",
+             "zoa_depth_limit_m", "zoa_chatter_frequency_hz", "zoa_lobe")
 
 
 class BoundaryInterrupted(Exception):
@@ -181,7 +182,8 @@ class Pipeline(Answers):
 
     # -- the delay-equation (SD) boundary, after the ZOA one
     def has_boundary(self, tool, cutting=None) -> bool:
-        """True if the boundary for `tool` is in memory or in the store (no computation needed)."""
+        """True if the boundaries that answer for `tool` (`answering`) are in memory or in the store (no
+        computation needed)."""
         tool = self.resolve_tool(tool)
         try:
             cutting = self.cutting_conditions(tool) if cutting is None else cutting
@@ -189,10 +191,13 @@ class Pipeline(Answers):
             return False
         zoa = (tool, cutting) in self._boundaries or (
             self.store is not None and self._store_key(tool, cutting) in self.store)
-        if not zoa or not self.sd.wanted(cutting):
+        if not self.sd.wanted(cutting):
             return zoa
-        return self.sd.cached(tool, cutting) is not None or (tool, cutting) in self.sd_failures or (
+        if (tool, cutting) in self.sd_failures:
+            return zoa
+        sd = self.sd.cached(tool, cutting) is not None or (
             self.store is not None and self._store_key(tool, cutting, sd=True) in self.store)
+        return sd and (zoa or self.parameter_band is None)
 
     def _store_key(self, tool, cutting, sd: bool = False) -> str:
         extra = (JUMP, MIN_NODE_STEP, BEST_SPEED_TIE)
@@ -201,15 +206,17 @@ class Pipeline(Answers):
         return self.store.key(self.model, tool, cutting, self.settings, extra=extra)
 
     def is_cached(self, tool) -> bool:
-        """True if the boundary for `tool` under these settings is cached (a tool change is then cheap)."""
+        """True if the boundaries that answer for `tool` under these settings are in memory (a tool
+        change is then cheap)."""
         tool = self.resolve_tool(tool)
         try:
             cutting = self.cutting_conditions(tool)
         except ValueError:
             return False
-        return (tool, cutting) in self._boundaries and (
-            not self.sd.wanted(cutting) or self.sd.cached(tool, cutting) is not None
-            or (tool, cutting) in self.sd_failures)
+        zoa = (tool, cutting) in self._boundaries
+        if not self.sd.wanted(cutting) or (tool, cutting) in self.sd_failures:
+            return zoa
+        return self.sd.cached(tool, cutting) is not None and (zoa or self.parameter_band is None)
 
     def cached_recommendation(self, speed_rpm: float, tool):
         """What `compute(speed_rpm, tool).recommendation` will be, if it can be had from the caches
@@ -226,14 +233,14 @@ class Pipeline(Answers):
             boundary = self._boundaries.get((tool, cutting))
         except ValueError:
             return None
-        if boundary is None:
-            return None
         if not self.sd.wanted(cutting):
-            return self.recommendation_in_range(float(speed_rpm), boundary, tool)
+            return None if boundary is None else self.recommendation_in_range(float(speed_rpm), boundary, tool)
         if (tool, cutting) in self.sd_failures:
             return self.no_answer(float(speed_rpm), tool, self.sd_failures[(tool, cutting)])
         chosen = self.sd.cached(tool, cutting)
-        return None if chosen is None else self.recommendation_in_range(float(speed_rpm), boundary, tool, chosen)
+        if chosen is None or (boundary is None and self.parameter_band is not None):
+            return None
+        return self.recommendation_in_range(float(speed_rpm), chosen.zoa if boundary is None else boundary, tool, chosen)
 
     def boundary(self, tool, cutting=None, should_stop=None) -> stability.Boundary:
         """Speed-dependent stability boundary for `tool` on settings.boundary_speed_rpm (cached, and
@@ -277,35 +284,40 @@ class Pipeline(Answers):
         return boundary
 
     def answering(self, tool, cutting=None, should_stop=None):
-        """(ZOA boundary, ChosenBoundary or None, problem): the boundaries that answer for `tool`: the ZOA
-        one (`boundary`) and, where the stability method wants the delay equation for its cut, the SD
-        one (`sd_boundary`), or None with the reason it could not be computed (problem, '' else)."""
+        """(ZOA boundary, ChosenBoundary or None, problem): the boundaries that answer for `tool`. Where
+        the stability method wants the delay equation for its cut, the SD one (`sd_boundary`, with the
+        zero-order boundary of its own fits beside it, returned first), or None with the reason it could
+        not be computed (problem, '' else) and the pipeline's ZOA boundary (`boundary`) for the lobes
+        message; elsewhere `boundary`. With a parameter band the pipeline's ZOA boundary is computed for
+        SD too: the band is sampled on it (band_on_sd)."""
         tool = self.resolve_tool(tool)
         cutting = self.cutting_conditions(tool) if cutting is None else cutting
-        zoa = self.boundary(tool, cutting, should_stop)
         if not self.sd.wanted(cutting):
-            return zoa, None, ""
+            return self.boundary(tool, cutting, should_stop), None, ""
+        zoa = self.boundary(tool, cutting, should_stop) if self.parameter_band is not None else None
         failed = self.sd_failures.get((tool, cutting))
-        if failed is not None:
-            return zoa, None, failed
-        try:
-            return zoa, self.sd_boundary(tool, cutting, zoa, should_stop), ""
-        except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
-            problem = f"semi-discretization of tool {tool.id!r}: {type(exc).__name__}: {exc}"
-            self.sd_failures[(tool, cutting)] = problem
-            return zoa, None, problem
+        if failed is None:
+            try:
+                chosen = self.sd_boundary(tool, cutting, should_stop)
+                return (chosen.zoa if zoa is None else zoa), chosen, ""
+            except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+                failed = self.sd_failures[(tool, cutting)] = (
+                    f"semi-discretization of tool {tool.id!r}: {type(exc).__name__}: {exc}")
+        return (self.boundary(tool, cutting, should_stop) if zoa is None else zoa), None, failed
 
-    def sd_boundary(self, tool, cutting, zoa, should_stop=None):
+    def sd_boundary(self, tool, cutting, should_stop=None):
         """The SD ChosenBoundary of `tool` (SdStage.boundary), read from / written to the store."""
         chosen = self.sd.cached(tool, cutting)
         if chosen is not None:
             return chosen
         skey = None if self.store is None else self._store_key(tool, cutting, sd=True)
-        arrays = None if skey is None else self.store.load_arrays(skey, SD_ARRAYS)
-        if arrays is not None and arrays["speed_rpm"].shape == zoa.speed_rpm.shape:
-            sd = SdBoundary(arrays["speed_rpm"], arrays["depth_limit_m"], arrays["chatter_frequency_hz"],
-                            arrays["multiplier"], arrays["kind"].astype(str), arrays["fragile"].astype(bool),
-                            int(arrays["step_counts"].max()), arrays["step_counts"])
+        z = None if skey is None else self.store.load_arrays(skey, SD_ARRAYS)
+        if z is not None and z["speed_rpm"].shape == self.settings.boundary_speed_rpm.shape:
+            sd = SdBoundary(z["speed_rpm"], z["depth_limit_m"], z["chatter_frequency_hz"], z["multiplier"],
+                            z["kind"].astype(str), z["fragile"].astype(bool), int(z["step_counts"].max()),
+                            z["step_counts"])
+            zoa = stability.Boundary(z["speed_rpm"], z["zoa_depth_limit_m"], z["zoa_chatter_frequency_hz"],
+                                     z["zoa_lobe"], cutting, "zoa, of the SD fits")
             chosen = choose(zoa, sd)
             self.sd.install(tool, cutting, chosen)
             self.boundaries_loaded += 1
@@ -317,13 +329,14 @@ class Pipeline(Answers):
             self._check_stop()
 
         chosen = self._interruptible(should_stop, f"SD boundary of tool {tool.id!r}",
-                                     lambda: self.sd.boundary(tool, cutting, zoa, poll))
+                                     lambda: self.sd.boundary(tool, cutting, poll))
         if skey is not None:
-            sd = chosen.sd
+            sd, zoa = chosen.sd, chosen.zoa
             self.store.save_arrays(skey, speed_rpm=sd.speed_rpm, depth_limit_m=sd.depth_limit_m,
                                    chatter_frequency_hz=sd.chatter_frequency_hz, multiplier=sd.multiplier,
                                    kind=np.asarray(sd.kind, dtype="U4"), fragile=np.asarray(sd.fragile),
-                                   step_counts=np.asarray(sd.step_counts))
+                                   step_counts=np.asarray(sd.step_counts), zoa_depth_limit_m=zoa.depth_limit_m,
+                                   zoa_chatter_frequency_hz=zoa.chatter_frequency_hz, zoa_lobe=zoa.lobe)
         return chosen
 
     def _interruptible(self, should_stop, what: str, compute):

@@ -15,7 +15,8 @@ from collections import OrderedDict
 
 import numpy as np
 
-from ..stability import ChosenBoundary, choose, fit_modes, resolve, sd_boundary
+from ..stability import ChosenBoundary, boundary_from_frf, choose, fit_modes, refine_for_lobes, resolve, sd_boundary
+from ..stability.semidiscretization import SdBoundary
 from ..stability.zoa import Boundary
 
 __all__ = ["SdStage", "SD_MIN_SPEED_RPM", "WINDOW_MAX_SPEEDS"]
@@ -67,9 +68,11 @@ class SdStage:
                 self._fits.popitem(last=False)
         return hit
 
-    def boundary(self, tool, cutting, zoa: Boundary, poll=None) -> ChosenBoundary:
-        """The answering boundary of `tool`: SD on settings.boundary_speed_rpm, each speed from the fit
-        of its nearest SD node, the ZOA boundary `zoa` (same grid) where the SD limit is fragile
+    def boundary(self, tool, cutting, poll=None) -> ChosenBoundary:
+        """The answering boundary of `tool` on settings.boundary_speed_rpm: SD, each speed from the fit of
+        its nearest SD node, and beside it the zero-order (ZOA) boundary of the same fits (their FRFs
+        on the published grid refined for the lobes, as the pipeline's ZOA boundary, but from the
+        modal model, which costs nothing per frequency), which answers where the SD limit is fragile
         (stability.choose). poll: polled before each fit and during the SD (it raises to stop)."""
         key = (tool, cutting)
         hit = self._boundaries.get(key)
@@ -84,17 +87,20 @@ class SdStage:
         freq, mu = np.full(grid.size, np.nan), np.full(grid.size, np.nan + 0j)
         kind, fragile = np.full(grid.size, "none", dtype="<U4"), np.zeros(grid.size, dtype=bool)
         steps = np.zeros(grid.size, dtype=int)
+        zoa_depth, zoa_freq, zoa_lobe = np.full(grid.size, np.inf), np.full(grid.size, np.nan), np.full(grid.size, -1)
         for j in np.unique(near):
             if poll is not None:
                 poll()
             rows = np.flatnonzero(near == j)
-            b = sd_boundary(self.fit(tool, float(nodes[j])), cutting, grid[rows], depth_max=self.depth_max(tool),
-                            poll=poll)
+            fit = self.fit(tool, float(nodes[j]))
+            b = sd_boundary(fit, cutting, grid[rows], depth_max=self.depth_max(tool), poll=poll)
             depth[rows], freq[rows], mu[rows], kind[rows], fragile[rows] = (
                 b.depth_limit_m, b.chatter_frequency_hz, b.multiplier, b.kind, b.fragile)
             steps[rows] = b.step_counts
-        from ..stability.semidiscretization import SdBoundary
-
+            f, H, _ = refine_for_lobes(fit.frf, s.frequency_hz, cutting, tol=float(s.lobe_tol) or 1.0)
+            z = boundary_from_frf(f, H, cutting, grid[rows])
+            zoa_depth[rows], zoa_freq[rows], zoa_lobe[rows] = z.depth_limit_m, z.chatter_frequency_hz, z.lobe
+        zoa = Boundary(grid, zoa_depth, zoa_freq, zoa_lobe, cutting, "zoa, of the SD fits")
         chosen = choose(zoa, SdBoundary(grid, depth, freq, mu, kind, fragile, int(steps.max()), steps))
         self.computations += 1
         self.install(tool, cutting, chosen)
