@@ -37,7 +37,7 @@ VERIFY = 1.0 - 1e-4  # the candidate itself, just below (its own eigenvalue is t
 HUMP_NEAR = 0.98  # a scanned |μ| maximum at or above this is followed to its top
 NEAR_TIE = 0.995  # another |μ| at or above this just below a crossing on m/2 steps: check it on m steps
 # (on 4 cuts x 701 speeds of the default model every crossing the check moved had one >= 0.997)
-NEWTON_TOL = 1e-7  # relative step in depth at which Newton stops (the answer's rtol is 1e-3)
+NEWTON_TOL = 1e-6  # relative step in depth at which Newton stops (the answer's rtol is 1e-3)
 CHAINS = 8  # neighbouring-speed chains marched side by side
 CHAIN_MIN = 32  # speeds per chain at least
 
