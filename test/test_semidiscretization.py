@@ -372,3 +372,37 @@ def test_bad_input_names_the_field(kwargs, field):
 def test_unstable_structure_is_rejected():
     with pytest.raises(ValueError, match="modal_or_system"):
         sd_boundary(mck([[MASS]], [[-C1]], [[K1]]), cut(), [9000.0])
+
+
+def _two_modes_per_direction():
+    """Two modes per direction at 442/1448 Hz (x) and 515/1407 Hz (y), ζ = 0.03, 60/40 % of the static
+    compliance 2.05e-7 / 1.88e-7 m/N (the CutPro sample pair's resonances and statics), as (A, B, C)."""
+    lam, bs, cs = [], [], []
+    for d, modes in ((0, [(442.0, 0.6 * 2.046e-7), (1448.0, 0.4 * 2.046e-7)]),
+                     (1, [(515.0, 0.6 * 1.882e-7), (1407.0, 0.4 * 1.882e-7)])):
+        for fn, g in modes:
+            w = 2 * math.pi * fn
+            mass = 1.0 / (g * w**2)
+            p = w * (-0.03 + 1j * math.sqrt(1 - 0.03**2))
+            r = 1.0 / (mass * (p - np.conj(p)))
+            e = np.eye(2)[d]
+            for pole, res in ((p, r), (np.conj(p), np.conj(r))):
+                lam.append(pole)
+                cs.append(e * res)
+                bs.append(e)
+    return np.diag(np.array(lam)), np.array(bs), np.array(cs).T
+
+
+@pytest.mark.timeout(600)  # the references take 640 steps (a 1300-state period map)
+@pytest.mark.parametrize("speed", [2000.0, 3000.0, 7000.0])
+def test_the_default_steps_are_converged_at_low_speed(speed):
+    """At 2000 rpm the half-immersion window spans 11 periods of the 1448 Hz mode: 40 steps per tooth
+    period (the rule before) was 14 % high at 2500 rpm and 32 % at 3000 (a lobe of the upper mode that
+    coarse steps do not resolve at all). The default steps follow the modes: within 1 % of 640 steps
+    (the readable reference search, which agrees with 320 steps within 0.3 % above 2000 rpm)."""
+    system = _two_modes_per_direction()
+    c = CuttingConditions(teeth=2, diameter=0.02, radial_depth=0.01, milling="down", kt=6e8, kr=2e8)
+    got = sd_boundary(system, c, [speed], depth_max=0.05)
+    ref = sd_boundary(system, c, [speed], depth_max=0.05, steps=640, search="scan")
+    assert got.depth_limit_m[0] == pytest.approx(ref.depth_limit_m[0], rel=0.01)
+    assert got.step_counts[0] > 40  # the rule added steps here

@@ -38,6 +38,9 @@ HUMP_NEAR = 0.98  # a scanned |μ| maximum at or above this is followed to its t
 NEAR_TIE = 0.995  # another |μ| at or above this just below a crossing on m/2 steps: check it on m steps
 # (on 4 cuts x 701 speeds of the default model every crossing the check moved had one >= 0.997)
 NEWTON_TOL = 1e-6  # relative step in depth at which Newton stops (the answer's rtol is 1e-3)
+STEPS_PER_PERIOD = 24.0  # steps per period of the dominant mode's share (steps_for)
+MAX_STEPS = 400  # steps over the cut window at most (the period map is then ~800 states)
+RESOLVED_DAMPING = 0.3  # states with a damping ratio below this are modes whose periods the steps resolve
 CHAINS = 8  # neighbouring-speed chains marched side by side
 CHAIN_MIN = 32  # speeds per chain at least
 
@@ -425,18 +428,24 @@ def refine_on(form: _core.AffineForm, coarse: Tracked, depth_max: float, seed: i
     return depth, t, x, ok
 
 
-def steps_for(st: _core.Structure, cutting, speed_rpm, *, per_period: float = 6.0, share: float = 0.02,
-              low: int = 12, high: int = 40, cap: int = 400) -> np.ndarray:
+def steps_for(st: _core.Structure, cutting, speed_rpm, *, per_period: float = STEPS_PER_PERIOD,
+              low: int = 12, high: int = 40, cap: int = MAX_STEPS) -> np.ndarray:
     """Steps m (S,) over the cut window: today's angle rule (40 over a whole tooth period, within [low,
-    high]) or, where more, `per_period` steps per period of the fastest mode that matters (peak
-    compliance |c||b|/|Re λ| at least `share` of the largest), so that at low speed, where the window
-    spans many periods of the upper modes, the steps still resolve them. Even (the search halves it),
-    at most cap."""
+    high]) or, where more, what the modes need. The step's error on mode k's part of the period map is
+    O((ω_k Δt)²) times that mode's share of the compliance, so mode k gets per_period·√share_k steps
+    per period of its own over the window (share_k: its peak compliance |c||b|/|Re λ| over the
+    largest): at low speed the window spans many periods of the upper modes, and an upper mode
+    that carries a large part of the compliance (two modes per direction at 450-1450 Hz, 2000 rpm:
+    its lobe is missing below 300 steps) must still be resolved on the m/2 steps the search scans.
+    Even (the search halves it), at most cap."""
     _, window, free = _core.cut_window(cutting)
     base = int(np.clip(math.ceil(40 * window / (window + free)), low, high))
     size = np.abs(st.c).max(axis=0) * np.abs(st.b).max(axis=1) * st.kappa / np.abs(st.lam.real)
-    fast = np.abs(st.lam[size >= share * size.max()].imag).max() / (2 * math.pi)
+    # a heavily damped state (a residual term of the fit, far above or below the band) decays within a
+    # step whatever its frequency: it is a background compliance, not a mode to resolve
+    mode = -st.lam.real < RESOLVED_DAMPING * np.abs(st.lam)
+    per_mode = per_period * np.sqrt(size / size.max()) * np.abs(st.lam.imag) / (2 * math.pi) * mode  # steps/s
     t_window = window / (2 * math.pi * np.asarray(speed_rpm, dtype=float) / 60.0)
-    need = np.ceil(per_period * t_window * fast).astype(int)
+    need = np.ceil(t_window * per_mode.max()).astype(int)
     m = np.maximum(base, need)
     return np.minimum(m + (m % 2), cap)
