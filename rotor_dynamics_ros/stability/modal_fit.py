@@ -214,7 +214,7 @@ def _entry_mask(entries, H) -> np.ndarray:
 
 
 def modal_fit(frequency_hz, H, *, entries=None, band_hz=None, n_modes: int | None = None,
-              n_background: int = 2, hysteretic: bool = True, vf_iterations: int = 4,
+              n_background: int = 2, hysteretic: bool = True, vf_iterations: int = 3,
               refine: bool = True) -> ModalModel:
     """Fit a ModalModel to a 2×2 FRF.
 
@@ -279,7 +279,7 @@ def modal_fit(frequency_hz, H, *, entries=None, band_hz=None, n_modes: int | Non
     # part in VF already, so that VF does not make a heavily damped pair under the first mode do its job.
     rp = np.array([-2 * math.pi * lo / 5 / w0]) if lo > 0 else np.zeros(0)
     cp, _, _ = _vf.vector_fit(s, ds, w, cp, np.zeros(0), hysteretic, (lo / hi, 1.0), max_iterations=vf_iterations,
-                              fixed=rp)
+                              tol=1e-3, fixed=rp)
     # What the poles are refined against: the fitted points and, lightly weighted, zero response above
     # the band, so that no residual term can hide a resonance there that the data cannot see (two
     # upper residual poles with large opposite residues: invisible in the band, but the SD of the
@@ -303,15 +303,17 @@ def modal_fit(frequency_hz, H, *, entries=None, band_hz=None, n_modes: int | Non
 
 def _refined(problem, cp, rp, hysteretic: bool, band_lo: float, supported, rounds: int = 3):
     """(poles, coefficients) after the variable-projection refinement (vector_fit.refine) of the
-    normalized complex poles cp. In-band poles (|p| ≤ 1) stay in the band [band_lo, 1] (modes),
-    out-of-band ones stay outside and damped (residual terms). After each round the poles the fit
+    normalized complex poles cp. In-band poles (|p| ≤ 1) stay in the band [band_lo, 1] (modes and
+    heavily damped residual terms: ζ up to 0.95, or two of them pile up in the corner (band_lo, ζ max)
+    as a near double pole that the refinement crawls towards), out-of-band ones stay outside and
+    damped (residual terms). After each round the poles the fit
     does not need (vector_fit.needed) or that no peak supports (supported(poles, coefficients) → bool)
     go, and the rest is refined again, until none goes, at most `rounds` times (then the coefficients
     are None: not refined for the last pole set)."""
     for _ in range(rounds):
         out = np.abs(cp) > 1.0
         lower = np.where(out[:, None], [1.05, RESIDUAL_MIN_DAMPING], [band_lo, 1e-4])
-        upper = np.where(out[:, None], [20.0, 0.95], [1.0, 0.5])
+        upper = np.where(out[:, None], [20.0, 0.95], [1.0, 0.95])
         fit = _vf.refine(problem, cp, rp, hysteretic, lower, upper)
         x = fit.projection.x
         keep = _vf.needed(problem, fit.poles, rp, hysteretic, fit.projection) & supported(fit.poles, x)
@@ -321,19 +323,19 @@ def _refined(problem, cp, rp, hysteretic: bool, band_lo: float, supported, round
     return cp, None
 
 
-def _peak_modes(fn, peak_f, peak_w, strength=None) -> np.ndarray:
-    """(n,) bool: for each peak (peak_f, its half-power width peak_w, Hz (k,)), the pole among those
-    (natural frequencies fn (n,) Hz) within 3 widths of it that accounts for it: the strongest there
-    (strength (n, k): each pole's |H| contribution at each peak), or without strength the nearest in
-    widths. Those are the modes; the others residual terms."""
+def _peak_modes(fn, zeta, peak_f, peak_w, strength=None) -> np.ndarray:
+    """(n,) bool: for each peak (peak_f, its half-power width peak_w, Hz (k,)), the pole that accounts
+    for it among those (natural frequencies fn (n,) Hz, damping ratios zeta (n,)) within 3 widths of it
+    and at most 3 times as wide (2 ζ fn): the strongest there (strength (n, k): each pole's |H|
+    contribution at each peak), or without strength the nearest in widths. Those are the modes; the
+    others residual terms (a heavily damped pole under a peak shapes it but is not its mode)."""
     is_mode = np.zeros(fn.size, dtype=bool)
     if fn.size:
         for p, (fp, wp) in enumerate(zip(peak_f, peak_w)):
             d = np.abs(fn - fp) / wp
-            d[is_mode] = np.inf
-            near = d < 3
+            near = (d < 3) & (2 * zeta * fn <= 3 * wp) & ~is_mode
             if near.any():
-                score = -d if strength is None else np.where(near, strength[:, p], -np.inf)
+                score = -d if strength is None else strength[:, p]
                 is_mode[int(np.argmax(np.where(near, score, -np.inf)))] = True
     return is_mode
 
@@ -363,9 +365,9 @@ def _supported(cp, x, w0, band, peak_f, peak_w) -> np.ndarray:
     fn = np.abs(cp) * w0 / (2 * math.pi)
     zeta = -cp.real / np.maximum(np.abs(cp), 1e-300)
     strength = None if x is None else _strength(cp, x, w0, peak_f)
-    spacing = np.array([_vf.node_spacing(v, peak_f, peak_w) for v in fn])
+    spacing = _vf.node_spacing(fn, peak_f, peak_w)
     seen = (fn >= band[0]) & (fn <= band[1]) & (2 * zeta * fn >= spacing)
-    return _peak_modes(fn, peak_f, peak_w, strength) | seen | (zeta >= 0.999 * RESIDUAL_MIN_DAMPING)
+    return _peak_modes(fn, zeta, peak_f, peak_w, strength) | seen | (zeta >= 0.999 * RESIDUAL_MIN_DAMPING)
 
 
 def _assemble(x, cp, rp, hysteretic, present, scale, w0, band, peak_f, peak_w) -> ModalModel:
@@ -384,7 +386,7 @@ def _assemble(x, cp, rp, hysteretic, present, scale, w0, band, peak_f, peak_w) -
             g[i, j] = x[e, -1] * scale[e]
     poles_c, poles_r = cp * w0, rp * w0 + 0j
     fn = np.abs(poles_c) / (2 * math.pi)
-    is_mode = _peak_modes(fn, peak_f, peak_w, _strength(cp, x, w0, peak_f))
+    is_mode = _peak_modes(fn, -cp.real / np.abs(cp), peak_f, peak_w, _strength(cp, x, w0, peak_f))
     order = np.argsort(fn[is_mode])
     mask = np.zeros((2, 2), dtype=bool)
     mask.flat[present] = True
@@ -407,25 +409,28 @@ def fit_quality(model: ModalModel, frequency_hz, H, entries=None):
         found += [(int(k), fp, wp) for fp, wp in zip(*_vf.peaks(f, np.abs(h.reshape(-1, 4)[:, k])))]
     model_peak = _model_peaks(model, found)
     peaks = []
-    for (k, fp, wp), mp in zip(found, model_peak):
+    if found:
+        fp_all, wp_all = np.array([c[1] for c in found]), np.array([c[2] for c in found])
+        at = np.searchsorted(f, fp_all)  # the peaks are samples of f
+        lo, hi = np.searchsorted(f, fp_all - 3 * wp_all, "right"), np.searchsorted(f, fp_all + 3 * wp_all)
+    for n, ((k, fp, wp), mp) in enumerate(zip(found, model_peak)):
         i, j = divmod(k, 2)
-        mag = np.abs(h[:, i, j])
-        n0 = int(np.searchsorted(f, fp))
-        win = (f > fp - 3 * wp) & (f < fp + 3 * wp)
+        n0, win = int(at[n]), slice(lo[n], hi[n])
+        mag = abs(h[n0, i, j])
         dmin, fmin = h[win, i, j].real.min(), hf[win, i, j].real.min()
-        peaks.append(PeakQuality(ENTRY_NAMES[k], float(f[n0]), float(mag[n0]), float(abs(hf[n0, i, j])),
-                                 float(abs(hf[n0, i, j]) / mag[n0] - 1), float(mp), float(dmin),
+        peaks.append(PeakQuality(ENTRY_NAMES[k], float(f[n0]), float(mag), float(abs(hf[n0, i, j])),
+                                 float(abs(hf[n0, i, j]) / mag - 1), float(mp), float(dmin),
                                  float(fmin), float((fmin - dmin) / abs(dmin))))
     env = _vf.envelope(f, np.abs(h[:, mask]).max(axis=1))
     err = np.abs(hf - h)[:, mask].max(axis=1) / np.maximum(env, 1e-300)
     fn = np.sort(model.natural_frequency_hz)
     edges = np.concatenate([[f[0]], 0.5 * (fn[1:] + fn[:-1]), [f[-1]]])
+    first, last = np.searchsorted(f, edges[:-1], "left"), np.searchsorted(f, edges[1:], "right")
     bands = []
-    for a, b in zip(edges[:-1], edges[1:]):
-        sel = (f >= a) & (f <= b)
-        if sel.any():
-            bands.append(BandQuality(float(a), float(b), float(np.sqrt(np.mean(err[sel] ** 2))),
-                                     float(err[sel].max())))
+    for a, b, i0, i1 in zip(edges[:-1], edges[1:], first, last):
+        if i1 > i0:
+            e = err[i0:i1]
+            bands.append(BandQuality(float(a), float(b), float(np.sqrt(np.mean(e ** 2))), float(e.max())))
     return tuple(peaks), tuple(bands)
 
 
@@ -440,7 +445,7 @@ def _model_peaks(model: ModalModel, found) -> np.ndarray:
     for _ in range(2):
         grid = np.linspace(lo, hi, 41, axis=1)  # (K, 41)
         g = np.reciprocal(2j * math.pi * grid[:, :, None] - poles[None, None, :])
-        mag = np.abs(np.einsum("kgp,pk->kg", g, res.reshape(-1, 4)[:, k]))
+        mag = np.abs(np.matmul(g, res.reshape(-1, 4)[:, k].T[:, :, None])[:, :, 0])
         top = grid[np.arange(k.size), np.argmax(mag, axis=1)]
         step = grid[:, 1] - grid[:, 0]
         lo, hi = np.maximum(top - step, fp - wp), np.minimum(top + step, fp + wp)

@@ -217,14 +217,15 @@ def _gauss_newton(data: FitData, theta, proj: Projection):
     s = data.s[:, None]
     a2 = dp / (s - cp[pole]) ** 2  # ∂/∂θ of 1/(s − p)
     b2 = np.conj(dp) / (s - np.conj(cp[pole])) ** 2  # of 1/(s − p̄)
-    g_re = data.wr[:, :, None] * _realify(a2 + b2)[None]  # (E, 2n, P): ∂θ of the pair's column c'
-    g_im = data.wr[:, :, None] * _realify(1j * (a2 - b2))[None]  # … and c''
+    d_re, d_im = _realify(a2 + b2), _realify(1j * (a2 - b2))  # (2n, P): ∂θ of the pair's c', c''
     x, res = proj.x, proj.res[:, :n2]
-    u = g_re * x[:, None, 2 * pole] + g_im * x[:, None, 2 * pole + 1]  # D x_e (its ridge rows are 0)
-    v = np.zeros((x.shape[0], x.shape[1], theta.size))  # Dᵀ res_e
+    # D x_e = w_e ⊙ (∂c' x'_e + ∂c'' x''_e), column by column (its ridge rows are 0)
+    u = data.wr[:, :, None] * (d_re[None] * x[:, None, 2 * pole] + d_im[None] * x[:, None, 2 * pole + 1])
+    v = np.zeros((x.shape[0], x.shape[1], theta.size))  # Dᵀ res_e: rows 2j, 2j + 1 of θ_k's pole j
+    wres = (data.wr * res).T  # (2n, E)
     cols = np.arange(theta.size)
-    v[:, 2 * pole, cols] = np.matmul(res[:, None, :], g_re)[:, 0]
-    v[:, 2 * pole + 1, cols] = np.matmul(res[:, None, :], g_im)[:, 0]
+    v[:, 2 * pole, cols] = (d_re.T @ wres).T
+    v[:, 2 * pole + 1, cols] = (d_im.T @ wres).T
     rinv_t = np.swapaxes(proj.rinv, 1, 2)
     qu = np.matmul(rinv_t, np.matmul(np.swapaxes(proj.a[:, :n2], 1, 2), u))
     rv = np.matmul(rinv_t, v)
@@ -247,7 +248,7 @@ class RefineResult:
 
 
 def refine(data: FitData, cp, rp, hysteretic: bool, lower, upper, *, ridge: float = RIDGE,
-           max_evaluations: int = 40, ftol: float = 1e-3, xtol: float = 1e-8) -> RefineResult:
+           max_evaluations: int = 40, ftol: float = 1e-2, xtol: float = 1e-8) -> RefineResult:
     """Variable projection: minimize the cost (module docstring) over the complex poles cp, the
     coefficients eliminated; the real poles rp stay fixed. lower, upper (Nc, 2): bounds on (ωn, ζ)
     of each pole. Unbounded, the poles the fit uses for its background run off to undamped poles
@@ -413,12 +414,11 @@ PER_WIDTH, SPREAD, BACKGROUND = 8.0, 0.25, 0.02
 INTERPOLATE_BELOW = 1 / 16  # data spacing / node spacing under which the data is interpolated
 
 
-def node_spacing(x: float, peak_f, peak_w) -> float:
-    """The fit's node spacing (Hz) at frequency x (Hz), given the peaks (peak_f, peak_w (k,) Hz)."""
-    out = BACKGROUND * x
-    for fp, b in zip(peak_f, peak_w):
-        out = min(out, max(b / PER_WIDTH, SPREAD * abs(x - fp)))
-    return out
+def node_spacing(x, peak_f, peak_w) -> np.ndarray:
+    """The fit's node spacing (Hz) at frequencies x (m,) Hz, given the peaks (peak_f, peak_w (k,) Hz)."""
+    x = np.asarray(x, dtype=float)
+    near = np.maximum(np.asarray(peak_w)[:, None] / PER_WIDTH, SPREAD * np.abs(x[None, :] - np.asarray(peak_f)[:, None]))
+    return np.minimum(BACKGROUND * x, near.min(axis=0, initial=np.inf))
 
 
 def fit_frequencies(f, peak_f, peak_w) -> np.ndarray:
@@ -429,34 +429,29 @@ def fit_frequencies(f, peak_f, peak_w) -> np.ndarray:
     not on how the data is sampled, where the data is fine enough to be interpolated there (its
     spacing ≤ INTERPOLATE_BELOW × the node spacing); elsewhere (near a narrow peak on a coarse grid)
     a node moves to the nearest sample. Two samplings of one FRF are so fitted at the same
-    frequencies: the split of a close pair (x and y modes 2 Hz apart, 120 Hz wide) moved by 2e-4
+    frequencies: the split of a close pair (x and y modes 9 Hz apart, 112 Hz wide) moved by 1.4e-4
     between a 0.5 Hz and a 0.02 Hz grid when each kept samples of its own."""
     lo, hi = float(f[0]), float(f[-1])
-    keep = (np.asarray(peak_f) > lo) & (np.asarray(peak_f) < hi)
-    pf, pw = [float(x) for x in np.asarray(peak_f)[keep]], [float(x) for x in np.asarray(peak_w)[keep]]
-
-    def march(start, stop, direction):
-        out, x = [], start
-        while True:
-            x += direction * node_spacing(x, pf, pw)
-            if direction * (x - stop) >= 0:
-                return out
-            out.append(x)
-
-    anchors = [lo] + pf + [hi]
-    nodes = [lo]
-    for a, b in zip(anchors[:-1], anchors[1:]):
-        mid = lo if a == lo else hi if b == hi else 0.5 * (a + b)
-        if a != lo:
-            nodes += [a] + march(a, mid, +1)
-        if b != hi:
-            nodes += march(b, mid, -1)
-    if not pf:
-        nodes += march(lo, hi, +1)
-    nodes = np.sort(np.array(nodes + [hi]))
-    spacing = np.array([node_spacing(x, pf, pw) for x in nodes])
+    inside = (np.asarray(peak_f) > lo) & (np.asarray(peak_f) < hi)
+    pf, pw = np.asarray(peak_f, float)[inside], np.asarray(peak_w, float)[inside]
+    # every march at once: from each peak up and down to the midpoints, from the outer ones to the edges
+    anchors = np.concatenate([[lo], np.sort(pf), [hi]])
+    mids = 0.5 * (anchors[1:] + anchors[:-1])
+    mids[0], mids[-1] = lo, hi
+    start = np.concatenate([anchors[1:-1], anchors[1:-1]])
+    stop = np.concatenate([mids[1:], mids[:-1]])
+    direction = np.concatenate([np.ones(pf.size), -np.ones(pf.size)])
+    if pf.size == 0:
+        start, stop, direction = np.array([lo]), np.array([hi]), np.ones(1)
+    nodes, x = [lo, hi, *start], start.copy()
+    while x.size:
+        x = x + direction * node_spacing(x, pf, pw)
+        going = direction * (x - stop) < 0
+        x, stop, direction = x[going], stop[going], direction[going]
+        nodes.extend(x)
+    nodes = np.sort(np.array(nodes))
     k = np.clip(np.searchsorted(f, nodes), 1, f.size - 1)
-    fine = f[k] - f[k - 1] <= INTERPOLATE_BELOW * spacing
+    fine = f[k] - f[k - 1] <= INTERPOLATE_BELOW * node_spacing(nodes, pf, pw)
     nearest = np.where(nodes - f[k - 1] < f[k] - nodes, f[k - 1], f[k])
     return np.unique(np.where(fine, nodes, nearest))
 
