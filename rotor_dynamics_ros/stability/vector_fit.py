@@ -315,45 +315,47 @@ def refine(data: FitData, cp, rp, hysteretic: bool, lower, upper, *, ridge: floa
     return RefineResult(_unpack(theta), proj.cost, evaluations, iterations, proj)
 
 
-def refine_reference(data: FitData, cp, rp, hysteretic: bool, lower, upper, *, ridge: float = RIDGE):
+def refine_reference(data: FitData, cp, rp, hysteretic: bool, lower, upper, *, ridge: float = RIDGE) -> RefineResult:
     """Reference for refine, slow: the same cost minimized by scipy's trust-region reflective
-    least_squares with a finite-difference Jacobian and tight tolerances. Returns the poles."""
+    least_squares with a finite-difference Jacobian and tight tolerances."""
     from scipy.optimize import least_squares
 
     lo, hi = np.log(np.asarray(lower, float)).ravel(), np.log(np.asarray(upper, float)).ravel()
 
-    def fun(theta):
-        return project(data, basis(data.s, _unpack(theta), rp, hysteretic), ridge).res.ravel()
+    def evaluate(theta):
+        return project(data, basis(data.s, _unpack(theta), rp, hysteretic), ridge)
 
-    sol = least_squares(fun, np.clip(_pack(cp), lo + 1e-9, hi - 1e-9), method="trf", bounds=(lo, hi),
-                        xtol=1e-12, ftol=1e-12, gtol=1e-12, x_scale="jac", max_nfev=2000)
-    return _unpack(sol.x)
+    sol = least_squares(lambda th: evaluate(th).res.ravel(), np.clip(_pack(cp), lo + 1e-9, hi - 1e-9),
+                        method="trf", bounds=(lo, hi), xtol=1e-12, ftol=1e-12, gtol=1e-12, x_scale="jac",
+                        max_nfev=3000)
+    proj = evaluate(sol.x)
+    return RefineResult(_unpack(sol.x), proj.cost, int(sol.nfev), int(sol.nfev), proj)
+
+
+def cost_without(proj: Projection, columns) -> float:
+    """The cost of proj's least squares with the basis columns `columns` left out, by downdating:
+    the full cost plus ½ Σ_e x_S,eᵀ [(AᵀA)⁻¹]_SS⁻¹ x_S,e (S the columns, A the weighted basis with
+    its ridge rows, (AᵀA)⁻¹ = R⁻¹R⁻ᵀ from the QR at hand); exact, without a new QR."""
+    cols = np.sort(np.asarray(columns, dtype=int))
+    rinv = proj.rinv[:, cols, :]  # rows S of R⁻¹: [(AᵀA)⁻¹]_SS = R⁻¹_S: (R⁻¹_S:)ᵀ
+    block = rinv @ np.swapaxes(rinv, 1, 2)
+    return proj.cost + 0.5 * float(sum(x @ np.linalg.solve(c, x) for x, c in zip(proj.x[:, cols], block)))
 
 
 def needed(data: FitData, cp, rp, hysteretic: bool, proj: Projection | None = None, tol: float = 0.01,
            ridge: float = RIDGE) -> np.ndarray:
     """(Nc,) bool: the complex poles the fit needs. One pass, weakest first; a pole goes if the cost
-    without it (and without those gone before) stays within (1 + tol) of the cost with all poles.
-    Surplus starting poles (one mode seen as several peaks in different entries) end up as
-    duplicates; each costs states in the SD. proj: the Projection at these poles, if at hand.
-
-    The cost without a set S of columns is the full one plus ½ Σ_e x_S,eᵀ [(AᵀA)⁻¹]_SS⁻¹ x_S,e
-    (A the weighted basis with its ridge rows; (AᵀA)⁻¹ = R⁻¹R⁻ᵀ from the QR the fit already has):
-    exact, so no re-solve per trial."""
+    without it (and without those gone before; cost_without) stays within (1 + tol) of the cost with
+    all poles. Surplus starting poles (one mode seen as several peaks in different entries) end up as
+    duplicates; each costs states in the SD. proj: the Projection at these poles, if at hand."""
     b = basis(data.s, cp, rp, hysteretic)
     proj = project(data, b, ridge) if proj is None else proj
-    cov = proj.rinv @ np.swapaxes(proj.rinv, 1, 2)  # (E, Nb, Nb)
-
-    def cost_without(gone):
-        cols = np.sort(np.concatenate([[2 * j, 2 * j + 1] for j in gone]))
-        block = cov[:, cols[:, None], cols[None, :]]
-        return proj.cost + 0.5 * float(sum(x @ np.linalg.solve(c, x) for x, c in zip(proj.x[:, cols], block)))
-
     contrib = [np.max(np.abs(data.w * (b[:, 2 * j:2 * j + 2] @ proj.x[:, 2 * j:2 * j + 2].T)))
                for j in range(cp.size)]
     keep = np.ones(cp.size, bool)
     for k in np.argsort(contrib):
-        if cost_without(list(np.flatnonzero(~keep)) + [k]) <= proj.cost * (1 + tol):
+        gone = np.concatenate([np.flatnonzero(~keep), [k]])
+        if cost_without(proj, np.concatenate([2 * gone, 2 * gone + 1])) <= proj.cost * (1 + tol):
             keep[k] = False
     return keep
 
@@ -410,7 +412,7 @@ def peaks(f, mag, interpolate: bool = False):
 
 # Node spacing of fit_frequencies: near a peak of half-power width b it is b / PER_WIDTH, growing as
 # SPREAD × the distance from the peak, and at most BACKGROUND × f anywhere.
-PER_WIDTH, SPREAD, BACKGROUND = 8.0, 0.25, 0.02
+PER_WIDTH, SPREAD, BACKGROUND = 6.0, 0.3, 0.025
 INTERPOLATE_BELOW = 1 / 16  # data spacing / node spacing under which the data is interpolated
 
 
