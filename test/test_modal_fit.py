@@ -200,3 +200,57 @@ def test_plot(fits):
 def test_bad_input_names_the_field(kwargs, field):
     with pytest.raises(ValueError, match=field):
         modal_fit(**kwargs)
+
+
+@pytest.mark.parametrize("speed", [15000.0, 30000.0])
+def test_the_modes_are_those_of_the_fem_path(assembly, speed):
+    """Every fitted mode sits at a natural frequency of the FEM path (fem/modes.py: another
+    discretization, the shaft without its hysteretic damping, which moves the modes by 2-4e-4), one to
+    one, at speeds where the x and y modes have split; and so the 12 modes below 4.5 kHz."""
+    from rotor_dynamics_ros.fem.modes import model_modes
+
+    f = np.arange(0.5, 4500.01, 0.5)
+    fit = modal_fit(f, assembly.tool_tip_frf("T1", speed, f).H)
+    fem = np.array([m.frequency_hz for m in model_modes(load_model(), "T1", speed)])
+    damped = np.sort(np.abs(fit.poles.imag)) / (2 * math.pi)
+    assert damped.size == fem.size == 12
+    np.testing.assert_allclose(damped, fem, rtol=1e-3)
+
+
+def test_no_resonance_is_hidden_above_the_band(assembly):
+    """Above the fitted band the model stays near the true FRF (the model evaluated there: a test of
+    the residual terms, which the data never saw), and the SD limit does not move with 4× the steps.
+    Before the response above the band was penalized, this fit had two residual poles at 35 and 76
+    kHz with opposite residues: invisible below 4.5 kHz, a resonance twice the data's peak above it,
+    and an SD limit that fell from 1.2 to 0.3 mm once its steps resolved it."""
+    from rotor_dynamics_ros.stability import CuttingConditions, sd_boundary
+
+    f = np.arange(0.5, 4500.01, 0.5)
+    fit = modal_fit(f, assembly.tool_tip_frf("T1", 10000.0, f).H)
+    peak = np.abs(assembly.tool_tip_frf("T1", 10000.0, f).H).max()
+    above = np.geomspace(4600.0, 100000.0, 400)
+    true = np.abs(assembly.tool_tip_frf("T1", 10000.0, above).H).max(axis=(1, 2))
+    model = np.abs(fit.frf(above, include_hysteretic=False)).max(axis=(1, 2))
+    assert true.max() < 0.02 * peak  # the spindle's own modes up there are small
+    assert model.max() < 0.05 * peak
+    cut = CuttingConditions(teeth=2, diameter=0.018, radial_depth=0.003, milling="down", kt=625e6, kr=100e6)
+    speeds = [12000.0, 15600.0, 22750.0, 30000.0]
+    np.testing.assert_allclose(sd_boundary(fit, cut, speeds, steps=48).depth_limit_m,
+                               sd_boundary(fit, cut, speeds).depth_limit_m, rtol=0.01)
+
+
+def test_the_nodes_lobe_grid_and_a_uniform_grid_give_one_sd(assembly):
+    """The node fits its lobe FRF (0.5 Hz bisected to 0.004 Hz where the lobes jump); the same FRF on
+    the uniform 0.5 Hz grid must give the same SD limits (the fit's nodes do not depend on the
+    sampling). Tool T2 at 20 000 rpm, the default cut, at the node benchmark's speeds."""
+    from rotor_dynamics_ros.stability import CuttingConditions, refine_for_lobes, sd_boundary
+
+    cut = CuttingConditions(teeth=2, diameter=0.018, radial_depth=0.003, milling="down", kt=625e6, kr=100e6)
+    base = np.arange(0.5, 4500.01, 0.5)
+    f, h, _ = refine_for_lobes(lambda x: assembly.tool_tip_frf("T2", 20000.0, x).H, base, cut)
+    assert np.diff(f).min() < 0.01
+    lobe = modal_fit(f, h)
+    uniform = modal_fit(base, assembly.tool_tip_frf("T2", 20000.0, base).H)
+    speeds = [9350.0, 15600.0, 18050.0, 20100.0, 22750.0]
+    np.testing.assert_allclose(sd_boundary(lobe, cut, speeds).depth_limit_m,
+                               sd_boundary(uniform, cut, speeds).depth_limit_m, rtol=0.01)
