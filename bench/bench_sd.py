@@ -1,6 +1,8 @@
 """Benchmark of the multi-mode SD (multimode_sd.py): speed and convergence in the number of steps.
 
-Prints tables and writes bench_sd.json next to this file. Case: the default model's idle tool-tip FRF
+Sections: the modal fit against today's code in the same run (bench_fit.py: fit time, peaks, SD limits
+on both fits; `--fit-only` runs just it, `--no-fit` skips it), then the SD itself.
+Prints tables and writes results/sd.json (and results/modal_fit.json for the fit section). Case: the default model's idle tool-tip FRF
 (T1) at 0.5 Hz, fitted by modal_fit; 2 teeth, D = 18 mm, ae = 3 mm, Kt = 625 MPa, Kr = 100 MPa,
 down-milling, feed angle 0. Timing: wall and process CPU time (the box is shared; CPU time is what an
 idle 2-core box would show, single-threaded). OPENBLAS_NUM_THREADS=1 (see conftest.py).
@@ -11,6 +13,7 @@ import os
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+import argparse  # noqa: E402
 import json  # noqa: E402
 import math  # noqa: E402
 import sys  # noqa: E402
@@ -55,8 +58,18 @@ def convergence(system, cutting, speeds, steps_list, ref_steps=240, depth_max=0.
     return ref, rows
 
 
-def main():
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--fit-only", action="store_true", help="only the modal-fit section (bench_fit.py)")
+    ap.add_argument("--no-fit", action="store_true", help="skip the modal-fit section")
+    args = ap.parse_args(argv)
     out = {"load_average_1min": os.getloadavg()[0], "openblas_threads": os.environ.get("OPENBLAS_NUM_THREADS")}
+    if not args.no_fit:
+        import bench_fit
+
+        rc = bench_fit.main([])
+        if args.fit_only:
+            return rc
     model, wall, cpu = default_model()
     st = structure(model, 0.0, 5e-3)
     out["fit"] = {"wall_s": wall, "cpu_s": cpu, "modes": int(model.poles.size),
