@@ -48,9 +48,11 @@ class NodeProcess:
     """rotor_dynamics_node with `params` (FAST_ARGS updated) and record_directory `record_dir`, and a
     probe node on `context` that collects stable_depth, tool_tip_frf (unless frf=False) and /diagnostics."""
 
-    def __init__(self, context, record_dir, params=None, fast: bool = True, frf: bool = True):
+    def __init__(self, context, record_dir, params=None, fast: bool = True, frf: bool = True, command=None):
+        """command: the argv that starts the node instead of the installed executable (a benchmark runs
+        the code of another commit so)."""
         values = {**(FAST_ARGS if fast else {}), "record_directory": str(record_dir), **(params or {})}
-        args = [str(node_executable()), "--ros-args"]
+        args = [*(command or [str(node_executable())]), "--ros-args"]
         for k, v in values.items():
             args += ["-p", f"{k}:={v}"]
         self._err = tempfile.TemporaryFile("w+")

@@ -214,7 +214,9 @@ def test_package_import_is_light():
 HEAVY_SCIPY = ("scipy.optimize", "scipy.stats", "scipy.ndimage", "scipy.signal")
 
 
-@pytest.mark.parametrize("name", ["pipeline", "pipeline.settings", "calibration", "calibration.uncertainty"])
+# The modal fit loads with an SD-answering pipeline, before its first answer: it must stay light too.
+@pytest.mark.parametrize("name", ["pipeline", "pipeline.settings", "calibration", "calibration.uncertainty",
+                                  "stability.modal_fit"])
 def test_start_up_modules_do_not_load_the_fit(name):
     loaded = _loaded_by(f"{PKG}.{name}", "scipy", PKG)
     heavy = [m for m in loaded if m.startswith(HEAVY_SCIPY) or m == f"{PKG}.calibration.fitting"]

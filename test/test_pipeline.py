@@ -327,3 +327,41 @@ def test_an_sd_answer_takes_the_speed_band_as_a_zoa_one_does():
     assert rec.robust_critical_depth_m == pytest.approx(expected, rel=0.02)
     assert rec.limited_by == "speed band"
     assert rec.recommended_depth_m == pytest.approx(settings.safety_factor * rec.robust_critical_depth_m, rel=1e-9)
+
+
+@pytest.mark.timeout(400)  # a tool's SD boundary and 400 more SD speeds
+def test_the_robust_best_speed_holds_on_the_sd_boundary_between_its_grid_points():
+    """The robust best speed is read off the SD boundary's 50 rpm grid; between grid points a narrow lobe
+    can dip. Sampled at 10 rpm with the same modal fits, the window minimum (n·(1 ± speed_band)) at the
+    node's robust best speed must be within 5 % of the best window minimum of that fine boundary
+    (on the default model the best lies near 9000 rpm; everywhere else even the grid's window minima,
+    from fewer points, stay below it)."""
+    from rotor_dynamics_ros.stability.robust import window_minimum
+    from rotor_dynamics_ros.stability.semidiscretization import sd_boundary
+
+    pipeline = Pipeline(load_model(DEFAULT_MODEL_PATH), Settings())
+    tool = pipeline.resolve_tool("T1")
+    cut = pipeline.cutting_conditions(tool)
+    rec = pipeline.compute(18050.0, tool).recommendation
+    assert rec.method == "sd"
+    band = pipeline.settings.speed_band
+    fine = np.arange(7000.0, 11000.0 + 1, 10.0)
+    nodes = pipeline.settings.sd_frf_speeds_rpm
+    near = nodes[np.argmin(np.abs(fine[:, None] - nodes[None, :]), axis=1)]
+    depth = np.empty(fine.size)
+    for n in np.unique(near):
+        rows = near == n
+        depth[rows] = sd_boundary(pipeline.sd.fit(tool, float(n)), cut, fine[rows],
+                                  depth_max=pipeline.sd.depth_max(tool)).depth_limit_m
+    inner = (fine >= 7000.0 * (1 + band)) & (fine <= 11000.0 * (1 - band))
+    wmin = window_minimum(fine, depth, band, fine)
+    best = float(wmin[inner].max())
+    chosen = pipeline.sd.cached(tool, cut)
+    grid = chosen.boundary
+    # elsewhere the grid's own window minima (an upper bound of the finer ones: fewer points) are lower
+    coarse = window_minimum(grid.speed_rpm, grid.depth_limit_m, band, grid.speed_rpm)
+    outside = (grid.speed_rpm < 7000.0 * (1 + band)) | (grid.speed_rpm > 11000.0 * (1 - band))
+    assert coarse[outside].max() < 0.95 * best
+    assert 7000.0 * (1 + band) <= rec.robust_best_speed_rpm <= 11000.0 * (1 - band)
+    at = float(window_minimum(fine, depth, band, np.array([rec.robust_best_speed_rpm]))[0])
+    assert at >= 0.95 * best, (rec.robust_best_speed_rpm, at, best)

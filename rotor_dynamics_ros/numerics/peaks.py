@@ -49,11 +49,50 @@ def _local_maxima(x: np.ndarray) -> np.ndarray:
 def _prominences(x: np.ndarray, peaks: np.ndarray) -> np.ndarray:
     """Topographic prominence of each peak (scipy.signal.peak_prominences' definition, wlen=None): the
     peak's height above the higher of the lowest points on either side before a higher point."""
-    out = np.empty(peaks.size)
+    return _bases(x, peaks)[0]
+
+
+def _bases(x: np.ndarray, peaks: np.ndarray):
+    """(prominences, left bases, right bases) of peaks, as scipy.signal.peak_prominences (wlen=None):
+    a base is the lowest point between the peak and the nearest higher point on its side (the one
+    nearest the peak among equal lows)."""
+    prom = np.empty(peaks.size)
+    left, right = np.empty(peaks.size, dtype=int), np.empty(peaks.size, dtype=int)
     for k, i in enumerate(peaks):
         higher = np.flatnonzero(x[:i] > x[i])
         lo = higher[-1] + 1 if higher.size else 0
         higher = np.flatnonzero(x[i + 1:] > x[i])
         hi = i + 1 + higher[0] if higher.size else x.size
-        out[k] = x[i] - max(x[lo:i + 1].min(), x[i:hi].min())
-    return out
+        seg = x[lo:i + 1]
+        left[k] = lo + seg.size - 1 - int(np.argmin(seg[::-1]))  # the low nearest the peak
+        right[k] = i + int(np.argmin(x[i:hi]))
+        prom[k] = x[i] - max(x[left[k]], x[right[k]])
+    return prom, left, right
+
+
+def prominent_maxima(x, min_prominence: float) -> np.ndarray:
+    """Indices of the local maxima of x (n,) whose prominence is at least min_prominence (as
+    scipy.signal.find_peaks(x, prominence=min_prominence))."""
+    x = np.asarray(x, float)
+    idx = _local_maxima(x)
+    return idx[_prominences(x, idx) >= min_prominence]
+
+
+def peak_widths(x, peaks, rel_height: float = 0.5):
+    """(widths, heights, left, right) of peaks (k,) of x (n,) at rel_height of their prominence, in
+    samples, the crossings interpolated linearly (scipy.signal.peak_widths with wlen=None)."""
+    x = np.asarray(x, float)
+    peaks = np.asarray(peaks, dtype=int)
+    prom, lb, rb = _bases(x, peaks)
+    heights = x[peaks] - prom * rel_height
+    left, right = np.empty(peaks.size), np.empty(peaks.size)
+    for k, p in enumerate(peaks):
+        i = p
+        while lb[k] < i and heights[k] < x[i]:
+            i -= 1
+        left[k] = i + ((heights[k] - x[i]) / (x[i + 1] - x[i]) if x[i] < heights[k] else 0.0)
+        i = p
+        while i < rb[k] and heights[k] < x[i]:
+            i += 1
+        right[k] = i - ((heights[k] - x[i]) / (x[i - 1] - x[i]) if x[i] < heights[k] else 0.0)
+    return right - left, heights, left, right

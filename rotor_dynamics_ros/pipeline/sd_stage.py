@@ -23,6 +23,7 @@ __all__ = ["SdStage", "SD_MIN_SPEED_RPM", "WINDOW_MAX_SPEEDS"]
 
 SD_MIN_SPEED_RPM = 500.0  # below this no SD answer is given (the steps grow as 1/speed; docs/stability.md)
 WINDOW_MAX_SPEEDS = 17  # grid speeds of a window answer at most (plus the speed itself)
+WINDOW_SCAN_EVERY = 4  # a window's speeds (2 % apart at most) share the lens search of every 4th
 
 
 class SdStage:
@@ -32,6 +33,10 @@ class SdStage:
     pipeline's cached FRF); poll: a callable polled between steps of a boundary (it raises to stop it)."""
 
     def __init__(self, settings, frf_at, cache_size: int = 32):
+        if settings.stability_method != "zoa":
+            # loaded now, not with the first answer it would delay (0.2 s; it needs no scipy.signal or
+            # scipy.optimize: test_layering)
+            from ..stability import modal_fit  # noqa: F401
         self.settings = settings
         self._frf_at = frf_at
         self._boundaries: OrderedDict = OrderedDict()
@@ -93,10 +98,14 @@ class SdStage:
                 poll()
             rows = np.flatnonzero(near == j)
             fit = self.fit(tool, float(nodes[j]))
+            if poll is not None:
+                poll()
             b = sd_boundary(fit, cutting, grid[rows], depth_max=self.depth_max(tool), poll=poll)
             depth[rows], freq[rows], mu[rows], kind[rows], fragile[rows] = (
                 b.depth_limit_m, b.chatter_frequency_hz, b.multiplier, b.kind, b.fragile)
             steps[rows] = b.step_counts
+            if poll is not None:
+                poll()
             f, H, _ = refine_for_lobes(fit.frf, s.frequency_hz, cutting, tol=float(s.lobe_tol) or 1.0)
             z = boundary_from_frf(f, H, cutting, grid[rows])
             zoa_depth[rows], zoa_freq[rows], zoa_lobe[rows] = z.depth_limit_m, z.chatter_frequency_hz, z.lobe
@@ -109,7 +118,8 @@ class SdStage:
     def window(self, tool, cutting, speed: float, frf=None):
         """(Boundary over the speed window, SdBoundary there) from the FRF at `speed` alone: the SD
         limits at the boundary's grid speeds within speed·(1 ± speed_band) and at the speed itself
-        (at most WINDOW_MAX_SPEEDS of them, evenly). ValueError (the fit or the SD) names the cause;
+        (at most WINDOW_MAX_SPEEDS of them, evenly; the lens search at the speed, the ends and every
+        WINDOW_SCAN_EVERY-th). ValueError (the fit or the SD) names the cause;
         below SD_MIN_SPEED_RPM a ValueError says so."""
         if speed < SD_MIN_SPEED_RPM:
             raise ValueError(f"spindle_speed: {speed:g} rev/min is below {SD_MIN_SPEED_RPM:g}, where no SD "
@@ -124,6 +134,9 @@ class SdStage:
         speeds = speeds[speeds >= SD_MIN_SPEED_RPM]
         frf = self._frf_at(tool, speed) if frf is None else frf
         model = fit_modes(frf.frequency_hz, frf.H)
-        sd = sd_boundary(model, cutting, speeds, depth_max=self.depth_max(tool))
+        # the lens search at the speed, the window's ends and every WINDOW_SCAN_EVERY-th point between
+        scan = (np.arange(speeds.size) % WINDOW_SCAN_EVERY == 0) | (speeds == speed)
+        scan[-1] = True
+        sd = sd_boundary(model, cutting, speeds, depth_max=self.depth_max(tool), lens_search=scan)
         b = Boundary(sd.speed_rpm, sd.depth_limit_m, sd.chatter_frequency_hz, np.full(speeds.size, -1), cutting, "sd")
         return b, sd

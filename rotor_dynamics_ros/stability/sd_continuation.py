@@ -205,10 +205,11 @@ class _Rows:
         self.depth[i], self.t[i], self.x[i], self.y[i] = depth, t, x, y
 
 
-def track_step(form: _core.AffineForm, rows, flip, hint, track, depth_max: float, rng) -> _Rows:
+def track_step(form: _core.AffineForm, rows, flip, hint, track, depth_max: float, rng, scan=None) -> _Rows:
     """The critical depth of speeds `rows` (n,) of form, given their first flip depths flip (n,), a
     hint (n,) (the neighbouring speed's critical depth, NaN for none) and track = (t, x, y) of the
-    neighbour's critical eigenvalue (t NaN for none)."""
+    neighbour's critical eigenvalue (t NaN for none). scan (n,) bool, default all: where False, below a
+    candidate only VERIFY is looked at (no lens search), for speeds a scanned neighbour vouches for."""
     n, dim = rows.size, form.T0.shape[1]
     st = _Rows(n, dim)
     finite = np.isfinite(flip)
@@ -252,6 +253,8 @@ def track_step(form: _core.AffineForm, rows, flip, hint, track, depth_max: float
             break
         a_t = st.depth[todo][:, None] * fractions[None, :]
         live = a_t > floor[todo][:, None]
+        if scan is not None:
+            live[~scan[todo], :-1] = False
         r_idx, f_idx = np.nonzero(live)
         t_all = np.linalg.eigvals(form.at_rows(rows[todo[r_idx]], a_t[r_idx, f_idx]))
         rho = np.full(a_t.shape, np.nan)
@@ -314,10 +317,13 @@ def track_step(form: _core.AffineForm, rows, flip, hint, track, depth_max: float
     return st
 
 
-def track(form: _core.AffineForm, depth_max: float, *, chains: int | None = None, seed: int = 0, poll=None):
+def track(form: _core.AffineForm, depth_max: float, *, chains: int | None = None, seed: int = 0, poll=None,
+          scan_at=None):
     """The critical depth at every speed of form (S,), marching `chains` chains of neighbouring speeds
     (form's speeds in increasing order; default: up to CHAINS, each at least CHAIN_MIN speeds long, as
-    a chain's first speed has no neighbour to start from). poll: called before each step (it may raise)."""
+    a chain's first speed has no neighbour to start from). poll: called before each step (it may raise).
+    scan_at (S,) bool: the speeds at which the lens search below the candidate runs (default all; a
+    chain's first speed always)."""
     rng = np.random.default_rng(seed)
     n_s, dim = form.T0.shape[0], form.T0.shape[1]
     flip = _core.flip_depths(form, depth_max)
@@ -342,7 +348,8 @@ def track(form: _core.AffineForm, depth_max: float, *, chains: int | None = None
         guess = np.where(same, 2 * hint[ch] - last[ch], hint[ch])
         guess = np.where(same & (guess > 0.5 * hint[ch]), guess, hint[ch])
         t_guess = np.where(same, 2 * t_tr[ch] - t_last[ch], t_tr[ch])
-        st = track_step(form, rows, flip[rows], guess, (t_guess, x_tr[ch], y_tr[ch]), depth_max, rng)
+        scan = None if scan_at is None else (np.asarray(scan_at, dtype=bool)[rows] | (k == 0))
+        st = track_step(form, rows, flip[rows], guess, (t_guess, x_tr[ch], y_tr[ch]), depth_max, rng, scan=scan)
         depth[rows], t[rows], x[rows], y[rows], fallback[rows] = st.depth, st.t, st.x, st.y, st.fallback
         runner_up[rows] = st.runner_up
         for i, row in enumerate(rows):

@@ -76,7 +76,8 @@ class SdLimit:
 
 def sd_boundary(modal_or_system, cutting, speed_rpm, *, steps: int | None = None, depth_max: float = 0.05,
                 depth_min: float | None = None, n_scan: int = 16, workpiece=None, rtol: float = 1e-3,
-                extrapolate: bool = True, rank_tol: float = 5e-3, search: str = "track", poll=None) -> SdBoundary:
+                extrapolate: bool = True, rank_tol: float = 5e-3, search: str = "track", poll=None,
+                lens_search=None) -> SdBoundary:
     """Critical depth (m) at each speed: the smallest depth where the largest Floquet multiplier
     reaches modulus 1.
 
@@ -99,6 +100,9 @@ def sd_boundary(modal_or_system, cutting, speed_rpm, *, steps: int | None = None
     continuation does not converge is answered by the reference search. rank_tol: residues are
     factored with singular values below rank_tol × the largest dropped (fewer states). poll: a callable
     polled between steps of the search; it may raise to stop the computation (the node's new input).
+    lens_search (k,) bool: with search "track", the speeds where the depths below a candidate are
+    scanned for a lens (default all; False leaves only the check just below it, for close neighbours
+    of a scanned speed, e.g. a window of a few per cent around one speed).
     """
     s = np.atleast_1d(np.asarray(speed_rpm, dtype=float))
     if s.ndim != 1 or s.size == 0 or not np.all(np.isfinite(s)) or np.any(s <= 0):
@@ -129,7 +133,8 @@ def sd_boundary(modal_or_system, cutting, speed_rpm, *, steps: int | None = None
             raise ValueError("modal_or_system: the uncut structure is not stable")
         if poll is not None:
             poll()
-        out = (_tracked(fine, coarse, depth_max, grid, rtol, extrapolate, poll) if search == "track"
+        scan_at = None if lens_search is None else np.asarray(lens_search, dtype=bool)[rows]
+        out = (_tracked(fine, coarse, depth_max, grid, rtol, extrapolate, poll, scan_at) if search == "track"
                else reference_search(fine, coarse, grid, rtol, extrapolate))
         crit[rows], mu[rows], kind[rows], fragile[rows], freq[rows] = out
     return SdBoundary(s, crit, freq, mu, kind, fragile, int(m_at.max()), m_at)
@@ -146,11 +151,11 @@ def _combine(crit, mu, a_half, mu_half, extrapolate):
     return crit, kind
 
 
-def _tracked(fine, coarse, depth_max, grid, rtol, extrapolate, poll=None):
+def _tracked(fine, coarse, depth_max, grid, rtol, extrapolate, poll=None, scan_at=None):
     """(crit, μ, kind, fragile, chatter frequency) by continuation (sd_continuation.py) on the m/2
     steps, Newton on the m steps; the speeds it does not settle go to the reference search."""
     c_form, f_form = _core.affine_form(coarse), _core.affine_form(fine)
-    coarse_found = _search.track(c_form, depth_max, poll=poll)
+    coarse_found = _search.track(c_form, depth_max, poll=poll, scan_at=scan_at)
     a_half, t_half, fallback = coarse_found.depth, coarse_found.t, coarse_found.fallback
     crit, t, x, ok = _search.refine_on(f_form, coarse_found, depth_max)
     with np.errstate(divide="ignore", invalid="ignore"):

@@ -37,7 +37,8 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 import scipy.linalg.lapack
-from scipy.signal import find_peaks, peak_widths
+
+from ..numerics.peaks import peak_widths, prominent_maxima  # scipy.signal: 0.6 s to import
 
 RIDGE = 1e-11  # λ of the cost (module docstring), on coefficients of data normalized to 1
 
@@ -387,7 +388,7 @@ def peaks(f, mag, interpolate: bool = False):
     if mag.max() <= 0:
         return np.zeros(0), np.zeros(0)
     logm = np.log10(np.maximum(mag, mag.max() * 1e-12))
-    idx, _ = find_peaks(logm, prominence=0.04)
+    idx = prominent_maxima(logm, 0.04)
     idx = idx[mag[idx] > 1e-3 * mag.max()]
     if idx.size == 0:
         return np.zeros(0), np.zeros(0)
