@@ -113,6 +113,7 @@ class FrfSource:
             self.frequency_hz = model_frequency_grid(args.fmax, args.df)
             self.method = args.frf_method or (args.method if args.method in FRF_METHODS else "analytical")
             self._assembly = None
+            self._frfs = {}  # speed -> (frequency_hz, H): every node once per command
             self.lobe_tol = args.lobe_tol
             self.frequency_counts = []
             self.label = f"{self.model.name}, tool {self.tool.id}"
@@ -129,13 +130,18 @@ class FrfSource:
         return self.measured.frequency_hz if not self.from_model else self.frequency_hz
 
     def frf_at(self, speed_rpm):
-        """(frequency_hz, H) at speed_rpm: the base grid refined where the lobes need it."""
+        """(frequency_hz, H) at speed_rpm: the base grid refined where the lobes need it. Kept per speed
+        for this command: the zero-order boundary and the SD's modal fits ask for the same node speeds."""
         if not self.from_model:
             return self.measured.frequency_hz, self.measured.H
-        f, H, _ = refine_for_lobes(lambda f: self._frf(speed_rpm, f), self.frequency_hz, self.cutting,
-                                   tol=self.lobe_tol)
-        self.frequency_counts.append(f.size)
-        return f, H
+        key = None if speed_rpm is None else float(speed_rpm)
+        hit = self._frfs.get(key)
+        if hit is None:
+            f, H, _ = refine_for_lobes(lambda f: self._frf(speed_rpm, f), self.frequency_hz, self.cutting,
+                                       tol=self.lobe_tol)
+            self.frequency_counts.append(f.size)
+            hit = self._frfs[key] = (f, H)
+        return hit
 
     def _frf(self, speed_rpm, frequency_hz):
         if self.method == "fem":
