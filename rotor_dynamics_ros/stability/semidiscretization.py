@@ -359,7 +359,7 @@ def _refine(fine, a0, rtol, delta=0.03):
 
 def _chatter_frequency_from_modes(st, v, mu, tau) -> np.ndarray:
     """f = (±arg μ/2π + k)/τ with the sign and k that put it nearest the damped natural frequency of
-    the mode that dominates the critical Floquet eigenvector v (S, ≥ n_x), real-state coordinates
+    the lightly damped mode that dominates the critical Floquet eigenvector v (S, ≥ n_x), real-state coordinates
     X = [Re w, Im w (pairs)]. The real solution Re(v μⁿ) holds both μⁿ and μ̄ⁿ: mode k's complex
     state is ((v_r + i v_i) μⁿ + (v̄_r + i v̄_i) μ̄ⁿ)/2, so its size counts both (the same for v and v̄,
     whichever of the conjugate pair a search returns)."""
@@ -372,7 +372,9 @@ def _chatter_frequency_from_modes(st, v, mu, tau) -> np.ndarray:
         return w
 
     amp = np.abs(states(v)) + np.abs(states(np.conj(v)))
-    size = np.abs(st.c * st.kappa).sum(axis=0)[None, :] * amp
+    # a heavily damped state is a background term of the fit, not a mode the tool chatters on
+    mode = -st.lam.real < _search.RESOLVED_DAMPING * np.abs(st.lam)
+    size = np.abs(st.c * st.kappa).sum(axis=0)[None, :] * amp * (mode if mode.any() else 1.0)
     f_mode = np.abs(st.lam[np.argmax(size, axis=1)].imag) / (2 * np.pi)
     base = np.abs(np.angle(mu))[:, None] / (2 * np.pi)
     n = np.arange(0, 1000)[None, :]
