@@ -246,12 +246,14 @@ def track_step(form: _core.AffineForm, rows, flip, hint, track, depth_max: float
     # look below every candidate: a lens or a lower lobe takes over, and the scan repeats below it
     fractions = np.concatenate([SCAN_FRACTIONS, [VERIFY]])
     rho0 = _core.free_radius(form.prep.take(rows)) if rows.size else np.zeros(0)
-    todo = np.flatnonzero(np.isfinite(st.depth) & ~st.fallback)
+    # (no crossing up to depth_max: the depths below it are looked at the same way, for a lens)
+    todo = np.flatnonzero(~st.fallback)
     floor = np.zeros(n)  # verified stable up to here
     for _ in range(8):
         if todo.size == 0:
             break
-        a_t = st.depth[todo][:, None] * fractions[None, :]
+        scale = np.where(np.isfinite(st.depth[todo]), st.depth[todo], depth_max)
+        a_t = scale[:, None] * fractions[None, :]
         live = a_t > floor[todo][:, None]
         if scan is not None:
             live[~scan[todo], :-1] = False

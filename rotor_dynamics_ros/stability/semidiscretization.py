@@ -41,6 +41,7 @@ SEARCHES = ("track", "scan")
 
 # ---------------- public API ----------------
 FRAGILE_TOL = 0.002  # |ρ − 1| below which a limit is called fragile (docs/stability.md)
+DEPTH_MARGIN = 1.25  # the continuation searches up to this × depth_max (what ends above is dropped)
 
 
 @dataclass(frozen=True)
@@ -137,6 +138,8 @@ def sd_boundary(modal_or_system, cutting, speed_rpm, *, steps: int | None = None
         out = (_tracked(fine, coarse, depth_max, grid, rtol, extrapolate, poll, scan_at) if search == "track"
                else reference_search(fine, coarse, grid, rtol, extrapolate))
         crit[rows], mu[rows], kind[rows], fragile[rows], freq[rows] = out
+    beyond = crit > depth_max  # a crossing a step or an extrapolation put past the range searched
+    crit[beyond], freq[beyond], mu[beyond], kind[beyond], fragile[beyond] = np.inf, np.nan, np.nan, "none", False
     return SdBoundary(s, crit, freq, mu, kind, fragile, int(m_at.max()), m_at)
 
 
@@ -155,9 +158,11 @@ def _tracked(fine, coarse, depth_max, grid, rtol, extrapolate, poll=None, scan_a
     """(crit, μ, kind, fragile, chatter frequency) by continuation (sd_continuation.py) on the m/2
     steps, Newton on the m steps; the speeds it does not settle go to the reference search."""
     c_form, f_form = _core.affine_form(coarse), _core.affine_form(fine)
-    coarse_found = _search.track(c_form, depth_max, poll=poll, scan_at=scan_at)
+    # m/2 steps searched a little past depth_max: their crossing may lie just above one that m steps
+    # and the extrapolation put below it (sd_boundary drops what ends above)
+    coarse_found = _search.track(c_form, DEPTH_MARGIN * depth_max, poll=poll, scan_at=scan_at)
     a_half, t_half, fallback = coarse_found.depth, coarse_found.t, coarse_found.fallback
-    crit, t, x, ok = _search.refine_on(f_form, coarse_found, depth_max)
+    crit, t, x, ok = _search.refine_on(f_form, coarse_found, DEPTH_MARGIN * depth_max)
     with np.errstate(divide="ignore", invalid="ignore"):
         mu, mu_half = 1.0 + 1.0 / t, 1.0 + 1.0 / t_half
     mu = np.where(np.isfinite(crit), mu, np.nan + 0j)
