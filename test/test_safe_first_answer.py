@@ -84,6 +84,13 @@ def test_every_answer_on_an_interrupted_cut_is_sd_the_first_included(ros_context
         for conn, _, raw in reader.messages(connections=conns):
             methods.append(reader.deserialize(raw, conn.msgtype).method)
     assert len(methods) >= 3 and set(methods) == {"sd"}, methods
+    # and replayed: every recorded answer, the first ones included, recomputes to the same SD numbers
+    from rotor_dynamics_ros.recording.replay_verify import verify
+
+    report = verify(files[0], progress=False)
+    assert report.ok, report.table()
+    rows = {(t.lstrip("/"), f): r for (t, f), r in report.rows.items()}
+    assert rows[("stable_depth", "critical_depth_m")][0] >= 3
 
 
 @pytest.mark.timeout(300)  # waits up to 210 s

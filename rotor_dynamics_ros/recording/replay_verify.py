@@ -19,6 +19,8 @@ import time
 
 import numpy as np
 
+from ..numerics.limits import cap_text
+
 from .session_config import decode_configs
 from .session_config import SESSION_METADATA_NAME
 from .session_file import INPUT_TYPES, OUTPUT_TYPES, Progress, ReplayError, Session, message_class
@@ -35,8 +37,9 @@ def compare_fields(recorded, expected, rtol: float, atol: float = 0.0):
         if name == "header":
             continue
         a, b = getattr(recorded, name), getattr(expected, name)
-        if type_name == "string" or "/" in type_name:
-            yield name, 0.0 if a == b else float("inf"), 0.0, a == b, f"recorded {a!r}, recomputed {b!r}"
+        if "string" in type_name or "/" in type_name:  # a string, a sequence of them (SD kinds), a message
+            a, b = (list(a), list(b)) if type_name != "string" and "/" not in type_name else (a, b)
+            yield name, 0.0 if a == b else float("inf"), 0.0, a == b, f"recorded {cap_text(repr(a))}, recomputed {cap_text(repr(b))}"
             continue
         a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
         if a.shape != b.shape:
@@ -250,7 +253,8 @@ def _recompute(pipeline, results, tool, msg, type_name, conversions):
     s = pipeline.settings
     if type_name.endswith("/StabilityLobes"):  # depends on the tool and settings only, not the speed
         cutting = pipeline.cutting_conditions(tool)
-        return conversions.lobes_to_message(tool.id, pipeline.boundary(tool, cutting), cutting)
+        zoa, chosen, _ = pipeline.answering(tool, cutting)  # the SD boundary where the delay equation answers
+        return conversions.lobes_to_message(tool.id, zoa if chosen is None else chosen, cutting)
     key = (tool, float(msg.spindle_speed_rpm))
     result = results.get(key)
     if result is None:
@@ -259,7 +263,7 @@ def _recompute(pipeline, results, tool, msg, type_name, conversions):
         result = results[key] = pipeline.compute(msg.spindle_speed_rpm, tool)
     if type_name.endswith("/ToolTipFrf"):
         return conversions.frf_to_message(result.frf)
-    # stage "first": what the node published before the tool's boundary existed (the FRF's own lobes)
+    # stage "first": what the node published before the tool's boundary existed (from the FRF at the speed)
     first = getattr(msg, "stage", "full") == "first"
     rec = pipeline.first_recommendation(msg.spindle_speed_rpm, tool, frf=result.frf) if first else result.recommendation
     return conversions.recommendation_to_message(
