@@ -82,8 +82,13 @@ def one_run(ctx, command, sd_timeout: float, tools: bool) -> dict:
                            command=command)
         out = {}
         try:
+            # both ways: the node's inputs see the probe, and the probe's stable_depth subscription sees
+            # the node's publisher (else the first answer waits for discovery, ~1 s, in the transient-local
+            # history: a DDS figure, not the node's)
             assert proc.spin_until(lambda: proc.speed.get_subscription_count() > 0
-                                   and proc.tool.get_subscription_count() > 0, 120.0), "node not discovered"
+                                   and proc.tool.get_subscription_count() > 0
+                                   and proc.node.count_publishers("stable_depth") > 0, 120.0), "node not discovered"
+            proc.spin_until(lambda: False, 0.5)  # the matching settles
             for label, send, tool_id in [("start", lambda: proc.speed.publish(Float64(data=SPEED)), "T1"),
                                          ("T2", lambda: proc.tool.publish(ToolChange(tool_id="T2")), "T2"),
                                          ("custom", lambda: proc.tool.publish(custom_tool()), "long_T1")]:

@@ -86,11 +86,12 @@ def _solve_free_product(mat, vec):
     return (mat @ vec.real[..., None])[..., 0] + 1j * (mat @ vec.imag[..., None])[..., 0]
 
 
-def newton_crossing(form: _core.AffineForm, rows, a, sigma, x, y, lo=None, hi=None, iters: int = 40):
+def newton_crossing(form: _core.AffineForm, rows, a, sigma, x, y, lo=None, hi=None, iters: int = 40, poll=None):
     """Depth (n,) m at which the eigenvalue of T(a) followed from σ (n,) (vectors x, y (n, D)) crosses
     Re t = −1/2, entering (dRe t/da > 0). lo, hi (n,): a bracket with that eigenvalue inside at lo and
     outside at hi (default 0, inf: none); a Newton step that leaves it is replaced by bisection.
-    Returns (a, t, x, y, ok); ok False where it did not converge or the crossing is not an entry."""
+    Returns (a, t, x, y, ok); ok False where it did not converge or the crossing is not an entry.
+    poll: called before each iteration (it may raise to stop)."""
     n = np.size(rows)
     a = np.asarray(a, dtype=float).copy()
     lo = np.zeros(n) if lo is None else np.asarray(lo, dtype=float).copy()
@@ -105,6 +106,8 @@ def newton_crossing(form: _core.AffineForm, rows, a, sigma, x, y, lo=None, hi=No
     for _ in range(iters):
         if act.size == 0:
             break
+        if poll is not None:
+            poll()
         ti, dti, xi, yi = _eigenpair_step(form, np.asarray(rows)[act], a[act], sigma[act], x[act], y[act])
         x[act], y[act], t[act], slope[act] = xi, yi, ti, dti.real
         h = ti.real + 0.5
@@ -384,10 +387,11 @@ class Tracked:
     fallback: np.ndarray
 
 
-def refine_on(form: _core.AffineForm, coarse: Tracked, depth_max: float, seed: int = 1):
+def refine_on(form: _core.AffineForm, coarse: Tracked, depth_max: float, seed: int = 1, poll=None):
     """The same crossings on finer steps (form, m steps) from those on m/2 steps (coarse_*): Newton from
     the coarse eigenvalue and its vector, prolonged to the fine step ends (modal part as it is, the
-    delayed samples interpolated linearly), and the fine first flip depth. Returns (depth, t, x, ok)."""
+    delayed samples interpolated linearly), and the fine first flip depth. Returns (depth, t, x, ok).
+    poll: called between the steps of the work (it may raise to stop)."""
     rng = np.random.default_rng(seed)
     coarse_depth, coarse_t, coarse_x = coarse.depth, coarse.t, coarse.x
     n_s, dim = form.T0.shape[0], form.T0.shape[1]
@@ -409,7 +413,7 @@ def refine_on(form: _core.AffineForm, coarse: Tracked, depth_max: float, seed: i
         # within a factor 2 of m/2's crossing (Richardson's premise), or not the same crossing
         a, tt, xx, _, conv = newton_crossing(form, hopf, coarse_depth[hopf], coarse_t[hopf], x0,
                                              _random_vectors(rng, hopf.size, dim), lo=0.5 * coarse_depth[hopf],
-                                             hi=2.0 * coarse_depth[hopf])
+                                             hi=2.0 * coarse_depth[hopf], poll=poll)
         ok[hopf] = conv
         depth[hopf], t[hopf], x[hopf] = a, tt, xx
         lower = conv & (flip[hopf] < a)  # a flip the coarse steps did not see below the Hopf crossing
@@ -421,6 +425,8 @@ def refine_on(form: _core.AffineForm, coarse: Tracked, depth_max: float, seed: i
     for _ in range(3):
         if todo.size == 0:
             break
+        if poll is not None:
+            poll()
         a_t = depth[todo] * VERIFY
         t_all = np.linalg.eigvals(form.at_rows(todo, a_t))
         d, tt, xx, _, conv = _descend(form, todo, a_t, 0.5 * a_t, t_all, rng)

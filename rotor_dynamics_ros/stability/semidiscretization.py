@@ -157,12 +157,15 @@ def _combine(crit, mu, a_half, mu_half, extrapolate):
 def _tracked(fine, coarse, depth_max, grid, rtol, extrapolate, poll=None, scan_at=None):
     """(crit, μ, kind, fragile, chatter frequency) by continuation (sd_continuation.py) on the m/2
     steps, Newton on the m steps; the speeds it does not settle go to the reference search."""
-    c_form, f_form = _core.affine_form(coarse), _core.affine_form(fine)
+    c_form = _core.affine_form(coarse)
+    if poll is not None:
+        poll()
+    f_form = _core.affine_form(fine)
     # m/2 steps searched a little past depth_max: their crossing may lie just above one that m steps
     # and the extrapolation put below it (sd_boundary drops what ends above)
     coarse_found = _search.track(c_form, DEPTH_MARGIN * depth_max, poll=poll, scan_at=scan_at)
     a_half, t_half, fallback = coarse_found.depth, coarse_found.t, coarse_found.fallback
-    crit, t, x, ok = _search.refine_on(f_form, coarse_found, DEPTH_MARGIN * depth_max)
+    crit, t, x, ok = _search.refine_on(f_form, coarse_found, DEPTH_MARGIN * depth_max, poll=poll)
     with np.errstate(divide="ignore", invalid="ignore"):
         mu, mu_half = 1.0 + 1.0 / t, 1.0 + 1.0 / t_half
     mu = np.where(np.isfinite(crit), mu, np.nan + 0j)
