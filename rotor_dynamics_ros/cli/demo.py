@@ -15,6 +15,11 @@ import sys
 import time
 from pathlib import Path
 
+# The semi-discretization is many small LAPACK calls, which OpenBLAS's threads make 10-100x slower on a
+# busy 2-core machine (the node's warm-up of T1 and T2 took 147 s instead of 14 s): set before numpy is
+# first imported, as the node's own entry point does (cli/node.py)
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 from ..ros.domain_id import claim_domain_id  # bench/bench_recording.py imports it from here too
 
 RAMP_RPM = (0.0, 5000.0, 10000.0, 15000.0, 20000.0, 25000.0, 30000.0, 35000.0, 40000.0)

@@ -239,11 +239,15 @@ def plot_lobes(path, boundary, idle, lobes_list, source, cutting, chosen=None, b
     for j, lobes in enumerate(lobes_list):  # each node's lobes only over the speeds its FRF serves
         lo, hi = (s[0], s[-1]) if edges is None else (max(edges[j], s[0]), min(edges[j + 1], s[-1]))
         lobes.plot(ax, speed_range=(lo, hi), depth_top=top)
+    sd = chosen is not None and chosen.method == "sd"
     label = "boundary (FRF at each speed)" if idle is not None else "boundary"
-    figures.draw_boundary(boundary, ax, label=label, color="C0")
+    if sd:  # the delay equation answers this cut: the zero-order boundary only beside it, dashed
+        label = "zero-order (ZOA) boundary, FRF at each speed: not used" if idle is not None else "zero-order (ZOA)"
+    figures.draw_boundary(boundary, ax, label=label, color="0.35" if sd else "C0", ls="--" if sd else "-",
+                          lw=1.1 if sd else 1.5)
     if idle is not None:
-        figures.draw_boundary(idle, ax, label="boundary (idle FRF, 0 rpm)", color="C3", ls="--", lw=1.4)
-    if chosen is not None and chosen.method == "sd":
+        figures.draw_boundary(idle, ax, label="zero-order boundary, idle FRF (0 rpm)", color="C3", ls=":", lw=1.2)
+    if sd:
         figures.draw_boundary(chosen.boundary, ax, label="boundary, semi-discretization (answers)", color="k",
                               lw=1.6)
         flip = chosen.kind == "flip"

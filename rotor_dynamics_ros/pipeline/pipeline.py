@@ -44,7 +44,7 @@ from .work import Cancelled, assembly_cache_entries, lobe_problem
 __all__ = ["BoundaryInterrupted", "Pipeline", "PipelineResult", "MIN_LOBE_SPEED_RPM"]
 
 MIN_NODE_STEP = 0.125  # finest FRF-speed interval, relative to frf_speed_step_rpm (see Pipeline.boundary)
-SD_FORMAT = 3  # the stored SD boundary: its layout and the search that made it (part of its key)
+SD_FORMAT = 4  # the stored SD boundary: its layout and the search that made it (part of its key; bump when the SD changes)
 SD_ARRAYS = ("speed_rpm", "depth_limit_m", "chatter_frequency_hz", "multiplier", "kind", "fragile", "step_counts",
              "zoa_depth_limit_m", "zoa_chatter_frequency_hz", "zoa_lobe")
 
