@@ -10,10 +10,10 @@ import weakref
 
 import numpy as np
 
-from .assembly import METHODS, Assembly, ToolTipFrf
+from .assembly import Assembly, ToolTipFrf
 from .stability import CuttingConditions, Lobes, zoa_lobes
 
-FRF_METHODS = METHODS + ("fem",)
+from .numerics.vocabulary import FRF_METHODS
 
 # One Assembly per model object, so that repeated calls reuse its caches (the spindle–holder
 # receptances per speed and grid, the segments' eigen-solutions) and a tool swap recouples only the tool.

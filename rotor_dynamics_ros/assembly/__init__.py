@@ -7,10 +7,10 @@ segments in whirl-family coordinates and the tip coupling by a Schur complement,
 the station-order equations here. The tool side with its holders is tool_side.py; tapered segments are
 coupled as uniform steps (tapers.py).
 """
-from .assembly import METHODS, Assembly, ToolTipFrf
+from .assembly import Assembly, ToolTipFrf
 from .bearing_reduction import BearingReduction
 from .bearings import bearing_dynamic_stiffness, structural_modification
 from .coupling import couple_flexible, couple_rigid, joint_dynamic_stiffness, tip_receptance
 
-__all__ = ["METHODS", "Assembly", "BearingReduction", "ToolTipFrf", "bearing_dynamic_stiffness", "couple_flexible",
+__all__ = ["Assembly", "BearingReduction", "ToolTipFrf", "bearing_dynamic_stiffness", "couple_flexible",
            "couple_rigid", "joint_dynamic_stiffness", "structural_modification", "tip_receptance"]

@@ -32,20 +32,21 @@ import numpy as np
 from ..beam import RPM_TO_RAD_S, modal_family_rows, prepare_sections, section_of, segment_whirl_t
 from ..model import Holder
 from ..numerics.checks import check_frequency_hz, check_speed_rpm
+from ..numerics.vocabulary import RECEPTANCE_METHODS
 from .static import base_static_compliance
 from .bearings import bearing_whirl_stiffness_t
 from .coupling import joint_compliance_t
 from .bearing_reduction import BearingReduction, GrowingReduction
 from .family.family_coupling import station_from_family, tip_frf_from_family, to_family_t
-from .family.chain_step import UPPER_ROWS, scratch
+from ..numerics.scratch import scratch
+from .family.chain_step import UPPER_ROWS
 from .family.spindle_chain import Station, chain_free_end
 from .result import ToolTipFrf
 from .tapers import stepped
 from .tool_side import ToolSide, positive
 
-__all__ = ["Assembly", "ToolTipFrf", "METHODS"]  # ToolTipFrf: result.py
+__all__ = ["Assembly", "ToolTipFrf"]  # ToolTipFrf: result.py
 
-METHODS = ("analytical", "exact")
 _Z_TOL = 1e-9  # m: a bearing this close to a segment end sits at that end
 _LOWER_ROWS = tuple(4 * (r % 4) + r // 4 for r in UPPER_ROWS)  # the transposed entries
 
@@ -176,8 +177,8 @@ class Assembly(ToolSide):
         return pieces, joint
 
     def _method(self, method):
-        if method not in METHODS:
-            raise ValueError(f"method: must be one of {', '.join(METHODS)}, got {method!r}")
+        if method not in RECEPTANCE_METHODS:
+            raise ValueError(f"method: must be one of {', '.join(RECEPTANCE_METHODS)}, got {method!r}")
         return method
 
     def _base(self, speed: float, f: np.ndarray, method: str, end: str = "holder", grid=None) -> np.ndarray:

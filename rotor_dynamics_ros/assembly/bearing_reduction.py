@@ -24,7 +24,8 @@ import numpy as np
 from ..beam import RPM_TO_RAD_S, prepare_sections, section_of
 from ..numerics.batched import solve
 from .bearings import bearing_whirl_stiffness_t
-from .family.chain_step import ChainState, as16, couple_step, scratch
+from ..numerics.scratch import scratch
+from .family.chain_step import ChainState, as16, couple_step
 from .coupling import joint_compliance_t
 from .family.family_coupling import family_transform
 

@@ -7,7 +7,8 @@ import numpy as np
 
 from ..beam import RPM_TO_RAD_S, prepare_sections, section_of
 from ..numerics.checks import check_frequency_hz, check_speed_rpm
-from .family.chain_step import SymmetricRows, scratch
+from ..numerics.scratch import scratch
+from .family.chain_step import SymmetricRows
 from .coupling import joint_compliance_t
 from .family.family_coupling import from_family_t, tip_whirl_t, to_family_t
 from .family.spindle_chain import two_end_chain

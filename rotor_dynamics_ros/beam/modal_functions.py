@@ -9,7 +9,7 @@ import threading
 
 import numpy as np
 
-__all__ = ["Poles", "Scaled", "Tail", "Shared", "shared", "LAZY", "scratch"]
+__all__ = ["Poles", "Scaled", "Tail", "Shared", "shared", "LAZY"]
 
 
 class Poles:
@@ -135,14 +135,5 @@ class Tail:
                 np.copyto(gb, self.rows)
 
 
-_LOCAL = threading.local()
+_LOCAL = threading.local()  # the `shared` rows of this thread's frequency axes
 LAZY = (Poles, Tail, Scaled)
-
-
-def scratch(m, k):
-    """A reused (m, k) complex buffer of this thread for the frequency functions (a fresh one each
-    call would page-fault through megabytes)."""
-    buf = getattr(_LOCAL, "g", None)
-    if buf is None or buf.size < m * k:
-        buf = _LOCAL.g = np.empty(max(m, 32) * k, dtype=complex)
-    return buf[:m * k].reshape(m, k)  # contiguous, so reshapes stay views

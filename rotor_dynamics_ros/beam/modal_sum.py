@@ -8,7 +8,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from .modal_functions import LAZY, Poles, Scaled, Tail, scratch, shared
+from ..numerics.vocabulary import modal_top_for_omega
+from ..numerics.scratch import scratch
+from .modal_functions import LAZY, Poles, Scaled, Tail, shared
 from .timoshenko import Section
 from .roots import _Sections
 from .modes import (_first_elastic_estimate, _rigid_rotation, _store, cutoff,
@@ -204,7 +206,7 @@ def _combine(terms, n, same, out=None, rows=None):
     cx = [(r, s.shape[0]) for r, (s, _, _) in zip(starts, terms) if np.iscomplexobj(s)]
     mc = sum(q for _, q in cx)
     real = 3 * mc <= m  # mostly real shapes (all at Ω = 0 and undamped): see below
-    G = scratch(m + mc * real, k)
+    G = scratch("modal-functions", (m + mc * real, k), reserve=32 * k)  # contiguous: reshapes stay views
     if same:
         for r, (_, gf, _) in zip(starts, terms):
             q = gf.shape[0]
@@ -295,9 +297,7 @@ def modal_family_rows(sec: Section, w: np.ndarray, Omega: float, rows, out=None)
     receptance.segment_whirl_t) as the entries ``rows`` (indices 4i + j of the 4×4 family block)
     of both families, (len(rows), 2n) [H_f | H_b] (n columns at Ω = 0, where the two are equal);
     w (n,) > 0 rad/s, Omega rad/s; out: optional flat complex buffer."""
-    from .timoshenko import _W_HI_FACTOR
-
-    w_hi = max(_W_HI_FACTOR * float(w.max()), 2.0 * np.pi * 2000.0)
+    w_hi = modal_top_for_omega(w.max())
     terms, same = _whirl_terms(sec, w, Omega, None, w_hi, True)
     if not same:
         H = _combine_shared(terms, shared(w), rows, out)

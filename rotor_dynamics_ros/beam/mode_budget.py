@@ -15,19 +15,15 @@ import math
 import numpy as np
 
 from ..numerics.limits import SEGMENT_MAX_MODE_FREQUENCIES, SEGMENT_MAX_MODES
+from ..numerics.vocabulary import modal_top_rad_s
 from .roots import _count_estimate, cutoff
-from .timoshenko import _W_HI_FACTOR, RPM_TO_RAD_S, section_of
+from .timoshenko import RPM_TO_RAD_S, section_of
 
 __all__ = ["ModeBudgetError", "estimated_modes", "modal_top_rad_s", "segment_mode_problems", "check_sections"]
 
 
 class ModeBudgetError(ValueError):
     """A segment needs more modes than the caps allow; the message says how many and why."""
-
-
-def modal_top_rad_s(frequency_max_hz: float) -> float:
-    """The modal sum's top frequency (rad/s) for a grid up to ``frequency_max_hz`` (receptance.py's rule)."""
-    return max(_W_HI_FACTOR * 2.0 * math.pi * float(frequency_max_hz), 2.0 * math.pi * 2000.0)
 
 
 def estimated_modes(sec, w_hi, spin: float = 0.0):

@@ -12,10 +12,11 @@ import numpy as np
 
 from ..numerics.batched import from_t, to_t
 from ..numerics.checks import check_frequency_hz, check_speed_rpm
+from ..numerics.vocabulary import RECEPTANCE_METHODS, modal_top_for_omega
 from . import modes as _modes
 from .mode_budget import check_sections
 from .modal_sum import modal_whirl, prefetch_tails
-from .timoshenko import (_W_HI_FACTOR, RPM_TO_RAD_S, Section, _planar_exact, planar_static_stiffness,
+from .timoshenko import (RPM_TO_RAD_S, Section, _planar_exact, planar_static_stiffness,
                          section_of, station_t)
 
 
@@ -38,7 +39,7 @@ def segment_receptance(segment, material, frequency_hz, speed_rpm, method: str =
     f = check_frequency_hz(frequency_hz)
     speed = check_speed_rpm(speed_rpm)
     sec = section_of(segment, material)
-    if method not in ("analytical", "exact"):
+    if method not in RECEPTANCE_METHODS:
         raise ValueError(f"method: must be 'analytical' or 'exact', got {method!r}")
     if n_modes is not None and (int(n_modes) != n_modes or n_modes < 0):
         raise ValueError(f"n_modes: must be a non-negative integer or None, got {n_modes!r}")
@@ -81,7 +82,7 @@ def prepare_sections(secs, omega: np.ndarray, Omega: float, method: str = "analy
     truncation) uses them."""
     if method != "analytical" or not len(secs):
         return
-    w_hi = max(_W_HI_FACTOR * float(np.max(omega)), 2.0 * math.pi * 2000.0)
+    w_hi = modal_top_for_omega(np.max(omega))
     secs = list(dict.fromkeys(secs))
     check_sections(secs, w_hi, Omega, omega.size)  # before the eigen-solution (mode_budget.py)
     _modes.prefetch_speed(secs, float(Omega), w_hi)
@@ -92,7 +93,7 @@ def _whirl_blocks(sec, w, Omega, method, n_modes, residual, out=None):
     if method == "exact":
         Hf = to_t(_planar_exact(sec, w, Omega, sec.loss_factor))
         return Hf, (Hf if Omega == 0.0 else to_t(_planar_exact(sec, w, -Omega, sec.loss_factor)))
-    w_hi = max(_W_HI_FACTOR * float(w.max()), 2.0 * math.pi * 2000.0)
+    w_hi = modal_top_for_omega(w.max())
     if n_modes is None:
         check_sections([sec], w_hi, Omega, w.size)  # before the eigen-solution (mode_budget.py)
     return modal_whirl(sec, w, Omega, n_modes, w_hi, residual, out)

@@ -41,10 +41,6 @@ _Y = np.array([2, 3, 6, 7])  # y–z plane (end1 uy, θx, end2 uy, θx)
 # Planar y–z variables are (uy, −θx): flip the sign of θx rows and columns.
 _SIGN = np.array([1.0, 1.0, 1.0, -1.0, 1.0, 1.0, 1.0, -1.0])
 _SIGN2 = np.outer(_SIGN, _SIGN)
-# analytical: keep the modes below this multiple of the highest frequency; the residual covers the
-# rest (fit error O((ω/ω_N)⁶)): on the default model's 16 segments 5× is as accurate as 20× (in-plane
-# 7e-7 vs "exact" either way) and finds fewer roots
-_W_HI_FACTOR = 5.0
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,8 @@ from __future__ import annotations
 import math
 import os
 
+from ..numerics.vocabulary import RECEPTANCE_METHODS
+
 # A fit whose weighted residual stays this far above the noise level (rms 1) has not matched the data.
 _RMS_WARNING = 2.0
 
@@ -37,7 +39,7 @@ def register(subparsers) -> None:
     p.add_argument("--bounds-factor", type=float, default=None,
                    help="a fitted value stays within start/F .. start*F (default 10 for a stiffness, "
                         "1000 for a damping)")
-    p.add_argument("--method", choices=("analytical", "exact"), default="analytical",
+    p.add_argument("--method", choices=RECEPTANCE_METHODS, default="analytical",
                    help="model FRF method (default analytical)")
     p.add_argument("--out", metavar="CALIBRATED.yaml", required=True,
                    help="the calibrated model file: MODEL.yaml with only the fitted values changed")

@@ -13,7 +13,7 @@ import numpy as np
 from ..stability import zoa as st
 from ..stability import refine_for_lobes, resolution_notes
 
-FRF_METHODS = ("analytical", "exact", "fem")
+from ..numerics.vocabulary import FRF_METHODS
 
 
 def model_frequency_grid(fmax: float, df: float, max_points: int | None = None) -> np.ndarray:

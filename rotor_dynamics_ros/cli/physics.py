@@ -10,7 +10,8 @@ import time
 
 import numpy as np
 
-METHODS = ("analytical", "exact", "fem")
+from ..numerics.vocabulary import FRF_METHODS, RECEPTANCE_METHODS
+
 _CSV_HEADER = "frequency_hz,Hxx_re,Hxx_im,Hxy_re,Hxy_im,Hyx_re,Hyx_im,Hyy_re,Hyy_im"  # frf_files.CSV_COLUMNS
 
 
@@ -23,7 +24,7 @@ def register(subparsers) -> None:
     p.add_argument("--fmin", type=float, default=0.0, help="lowest frequency, Hz (default 0)")
     p.add_argument("--fmax", type=float, default=4500.0, help="highest frequency, Hz (default 4500)")
     p.add_argument("--df", type=float, default=0.5, help="frequency step, Hz (default 0.5)")
-    p.add_argument("--method", choices=METHODS, default="analytical")
+    p.add_argument("--method", choices=FRF_METHODS, default="analytical")
     p.add_argument("--out", required=True, help="output .npz (frequency_hz, H, speed_rpm, tool_id, method)")
     p.add_argument("--csv", help="also write a CSV: " + _CSV_HEADER)
     p.add_argument("--plot", help="also draw |H| and phase to this PNG")
@@ -93,8 +94,8 @@ def compute_frf(model, tool, speed_rpm, frequency_hz, method, assembly=None, max
 
         return fem_tool_tip_frf(model, tool, speed_rpm, frequency_hz,
                                 max_element_length or DEFAULT_MAX_ELEMENT_LENGTH)
-    if method not in METHODS:
-        raise ValueError(f"--method: must be one of {', '.join(METHODS)}, got {method!r}")
+    if method not in FRF_METHODS:
+        raise ValueError(f"--method: must be one of {', '.join(FRF_METHODS)}, got {method!r}")
     if assembly is None:
         from ..assembly import Assembly
 
@@ -200,7 +201,7 @@ def compare_methods(model, tool, speed_rpm, frequency_hz, max_element_length=Non
     from ..assembly import Assembly
 
     out = {}
-    for method in METHODS:
+    for method in FRF_METHODS:
         t0 = time.perf_counter()
         # a fresh Assembly per method: every timing includes its own spindle build
         frf = compute_frf(model, tool, speed_rpm, frequency_hz, method,
@@ -226,11 +227,11 @@ def cmd_verify(args) -> int:
     for name, (i, j) in (("Hxx", (0, 0)), ("Hyy", (1, 1)), ("Hxy", (0, 1))):
         ref = frf_peaks(f, np.abs(results["fem"][0].H[:, i, j]))
         print(f"{name}: {'fem Hz':>9} {'|H| m/N':>10} | " + " | ".join(
-            f"{m + ' Hz':>15} {'df %':>7} {'|H| m/N':>10} {'dH %':>6}" for m in METHODS[:2]))
-        peaks = {m: frf_peaks(f, np.abs(results[m][0].H[:, i, j])) for m in METHODS[:2]}
+            f"{m + ' Hz':>15} {'df %':>7} {'|H| m/N':>10} {'dH %':>6}" for m in RECEPTANCE_METHODS))
+        peaks = {m: frf_peaks(f, np.abs(results[m][0].H[:, i, j])) for m in RECEPTANCE_METHODS}
         for p in ref:
             cells = []
-            for m in METHODS[:2]:
+            for m in RECEPTANCE_METHODS:
                 if not peaks[m]:
                     cells.append(f"{'-':>15} {'':>7} {'':>10} {'':>6}")
                     continue

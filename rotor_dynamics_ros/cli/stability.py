@@ -23,7 +23,8 @@ from . import stability_band as band_cli
 from .frf_source import FRF_METHODS, FrfSource
 
 BOUNDARY_HEADER = st.BOUNDARY_CSV_HEADER
-STABILITY_METHODS = ("auto", "zoa", "sd")
+from ..numerics.vocabulary import STABILITY_METHODS
+from ..numerics.limits import SPEED_GRID_MAX_POINTS
 # 5000 rpm nodes: interpolation within 0.35 % of per-speed FRFs on the default model (docs/stability.md)
 CLI_FRF_SPEED_STEP_RPM = 5000.0
 
@@ -112,8 +113,8 @@ def _speed_grid(lo, hi, step) -> np.ndarray:
     if not (math.isfinite(step) and step > 0):
         raise ValueError(f"--speed-step: must be > 0 rpm, got {step!r}")
     n = int(math.floor((hi - lo) / step + 1e-9)) + 1
-    if n > 200_001:
-        raise ValueError(f"--speed-step: {n} speeds is too many (at most 200001)")
+    if n > SPEED_GRID_MAX_POINTS:
+        raise ValueError(f"--speed-step: {n} speeds is too many (at most {SPEED_GRID_MAX_POINTS})")
     return lo + step * np.arange(n)
 
 

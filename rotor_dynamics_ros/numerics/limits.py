@@ -21,7 +21,7 @@ __all__ = ["LIMITS", "Limit", "cap_text", "one_line", "ERROR_TEXT_MAX_CHARS", "M
            "COMPUTE_BUDGET_S", "RECORD_TOTAL_MAX_MB", "CONFIG_COMPRESS_BYTES", "TOOL_LIBRARY_MAX_BYTES",
            "TOOL_LIBRARY_MAX_TOOLS", "BOUNDARY_STORE_MAX_MB", "BOUNDARY_FILE_MAX_BYTES",
            "CERTIFICATE_FILE_MAX_BYTES", "TOOL_NUMBER_MAX", "AGENT_DOCUMENT_MAX_S", "AGENT_RESTARTS_PER_MINUTE",
-           "BRIDGE_LOG_INTERVAL_S"]
+           "BRIDGE_LOG_INTERVAL_S", "MAX_SPEED_RPM", "MAX_FREQUENCY_POINTS", "SPEED_GRID_MAX_POINTS"]
 
 
 @dataclass(frozen=True)
@@ -179,9 +179,24 @@ BRIDGE_LOG_INTERVAL_S = _limit(
     "20 Hz, or an agent in a gap loop, must not fill the log (a WARN line per gap at 500 requests a "
     "second)")
 
+# ---- speeds and grids ----------------------------------------------------------------------------
+MAX_SPEED_RPM = _limit(
+    "MAX_SPEED_RPM", 200_000.0, "rev/min",
+    "the largest spindle speed taken (a speed input, speed_min_rpm, speed_max_rpm; the bridges refuse a "
+    "reading beyond it): above the fastest milling spindles; a larger number is no spindle's speed")
+MAX_FREQUENCY_POINTS = _limit(
+    "MAX_FREQUENCY_POINTS", 200_001, "frequencies",
+    "the node's largest published grid (frequency_max_hz / frequency_step_hz): 50 kHz in 0.25 Hz steps; "
+    "finer grids within the two parameters' ranges reach 5 million points (one (4, 4) receptance on "
+    "them: 1.3 GB)")
+SPEED_GRID_MAX_POINTS = _limit(
+    "SPEED_GRID_MAX_POINTS", 200_001, "speeds",
+    "of the command line's boundary grid (--speed-min to --speed-max by --speed-step): MAX_SPEED_RPM in "
+    "1 rev/min steps, finer than any lobe needs; every lobe is evaluated at every speed of it")
+
 # ---- FRF files -------------------------------------------------------------------------------------
 FRF_MAX_POINTS = _limit(
-    "FRF_MAX_POINTS", 200_001, "frequencies",
+    "FRF_MAX_POINTS", MAX_FREQUENCY_POINTS, "frequencies",
     "the node's largest grid (50 kHz in 0.25 Hz steps); a 10^7-row CSV took 7.8 GB")
 FRF_FILE_MAX_BYTES = _limit(
     "FRF_FILE_MAX_BYTES", 64 * 2 ** 20, "bytes",

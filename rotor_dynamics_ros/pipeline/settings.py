@@ -17,11 +17,10 @@ from ..stability import DEFAULT_FRF_SPEED_STEP_RPM, frf_speed_nodes
 from ..stability.robust import DEFAULT_SPEED_BAND
 from .work import work_problem
 
-METHODS = ("analytical", "exact", "fem")
+from ..numerics.vocabulary import FRF_METHODS as METHODS
 MILLING = ("down", "up")
-STABILITY_METHODS = ("auto", "zoa", "sd")
-MAX_SPEED_RPM = 200_000.0
-MAX_FREQUENCY_POINTS = 200_001
+from ..numerics.vocabulary import STABILITY_METHODS
+from ..numerics.limits import MAX_FREQUENCY_POINTS, MAX_SPEED_RPM
 
 # field -> (low, high, low_inclusive, high_inclusive) for the float/int settings (the node's
 # parameter descriptors show the same ranges).
@@ -165,9 +164,7 @@ class Settings:
         return np.linspace(self.speed_min_rpm, self.speed_max_rpm, int(self.boundary_points))
 
 
-def _grid(step: float, fmax: float) -> np.ndarray:
-    n = int(math.floor(fmax / step + 1e-9))
-    return step * np.arange(1, n + 1, dtype=float)
+from ..numerics.vocabulary import frequency_grid as _grid
 
 
 def check_speed(speed_rpm) -> float:

@@ -30,9 +30,7 @@ class Cancelled(Exception):
     """A computation was abandoned because a newer input made it useless (not an error of the input)."""
 
 
-def frequency_count(step_hz: float, max_hz: float) -> int:
-    """Points of the published grid step, 2 step, ..., max (settings.py's `_grid`)."""
-    return int(math.floor(max_hz / step_hz + 1e-9))
+from ..numerics.vocabulary import frequency_count
 
 
 def work_problem(s) -> str | None:

@@ -21,7 +21,7 @@ import numpy as np
 from .sd_core import engagement
 from .zoa import Boundary, CuttingConditions
 
-METHODS = ("auto", "zoa", "sd")
+from ..numerics.vocabulary import STABILITY_METHODS as METHODS
 AUTO_SD_BELOW = 1.0  # cut fraction below which `auto` uses SD: every interrupted cut
 
 

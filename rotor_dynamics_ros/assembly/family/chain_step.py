@@ -4,19 +4,18 @@ The state is the symmetric receptance among a chain's free end (U, Ψ) and a few
 whirl family, each entry an (N,) row over [family 0 | family 1] × frequency. A step couples one more
 segment to the free end (eqs. 67–70, 2×2 closed form, near-singular frequencies re-solved densely)
 or adds a diagonal stiffness to one DOF (a rank-one structural modification, eq. 77). Also the
-thread-local scratch arrays the chain reuses and the 10-row layout of a symmetric 4×4 block.
+10-row layout of a symmetric 4×4 block.
 """
 from __future__ import annotations
 
-import threading
-
 import numpy as np
 
-__all__ = ["ChainState", "couple_step", "modify_step", "as16", "SymmetricRows", "UPPER_ROWS", "SYM_INDEX", "scratch"]
+from ...numerics.scratch import scratch
+
+__all__ = ["ChainState", "couple_step", "modify_step", "as16", "SymmetricRows", "UPPER_ROWS", "SYM_INDEX"]
 
 _TOL = 1e-2  # as family_coupling._INV2_TOL: relative 2×2 determinant re-solved densely below it
 _BLOCK = 6000  # columns per block of a coupling step (2 n = 18 000 at 9001 frequencies: 3 blocks)
-_LOCAL = threading.local()
 # a symmetric 4×4 block stored as its 10 distinct entries, upper triangle row by row
 _UPPER = [(i, j) for i in range(4) for j in range(i, 4)]
 SYM_INDEX = [[_UPPER.index((min(i, j), max(i, j))) for j in range(4)] for i in range(4)]
@@ -29,20 +28,6 @@ def as16(h):
     if len(h) == 16:
         return h
     return [h[SYM_INDEX[k // 4][k % 4]] for k in range(16)]
-
-
-def scratch(name: str, shape) -> np.ndarray:
-    """A complex scratch array of this thread, reused from call to call under ``name`` (fresh
-    multi-megabyte arrays page-fault for about as long as the arithmetic on them takes). The
-    caller must be done with it before the next call that asks for the same name."""
-    bufs = getattr(_LOCAL, "bufs", None)
-    if bufs is None:
-        bufs = _LOCAL.bufs = {}
-    size = int(np.prod(shape))
-    b = bufs.get(name)
-    if b is None or b.size < size:  # grows to the largest use, never shrinks
-        b = bufs[name] = np.empty(size, dtype=complex)
-    return b[:size].reshape(shape)
 
 
 class SymmetricRows:

@@ -7,11 +7,10 @@ coordinates (planar ones at Ω = 0), so coupling isotropic segments needs 2×2 b
 """
 from __future__ import annotations
 
-import threading
-
 import numpy as np
 
 from ...numerics import batched as bt
+from ...numerics.scratch import scratch
 
 __all__ = ["tip_whirl_t", "to_family_t", "station_from_family", "tip_frf_from_family", "from_family_t",
            "family_transform", "modify2_t", "WHIRL_T", "WHIRL_T_INV", "PLANAR_T"]
@@ -63,18 +62,17 @@ def from_family_t(Rw: np.ndarray, spin_sign: float = 1.0) -> np.ndarray:
     return (_KRON[float(np.sign(spin_sign))][1] @ Rw.reshape(16, n)).reshape(4, 4, n)
 
 
-_LOCAL = threading.local()
 _ARENA_ROWS = 100  # tip_whirl_t takes 95 rows
 
 
 class _Arena:
-    """Scratch (n,) complex rows for one coupling, reused across calls in the same thread, so the
-    ~100 intermediate vectors of a coupling do not each cost a fresh allocation (for n in the
+    """Scratch (n,) complex rows for one coupling, from this thread's pool (numerics/scratch.py), so
+    the ~100 intermediate vectors of a coupling do not each cost a fresh allocation (for n in the
     thousands those are page-faulting mmaps, which took as long as the arithmetic)."""
 
     def __init__(self, n):
-        self.buf = np.empty((_ARENA_ROWS, n), dtype=complex)
-        self.tmp = np.empty(n, dtype=complex)
+        rows = scratch("coupling-arena", (_ARENA_ROWS + 1, n))
+        self.buf, self.tmp = rows[:_ARENA_ROWS], rows[_ARENA_ROWS]
         self.i = 0
         self.free = []
 
@@ -93,17 +91,8 @@ class _Arena:
 
 
 def _arena(n) -> _Arena:
-    arenas = getattr(_LOCAL, "arenas", None)
-    if arenas is None:
-        arenas = _LOCAL.arenas = {}
-    ar = arenas.get(n)
-    if ar is None:
-        if len(arenas) >= 2:  # a couple of grid sizes per thread at most
-            arenas.clear()
-        ar = arenas[n] = _Arena(n)
-    ar.i = 0
-    ar.free.clear()
-    return ar
+    """The arena of one coupling on n frequencies (its rows are valid until the next coupling)."""
+    return _Arena(n)
 
 
 def station_from_family(Rw: np.ndarray, spin_sign: float = 1.0) -> np.ndarray:

@@ -17,7 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .chain_step import SYM_INDEX, UPPER_ROWS, ChainState, as16, couple_step, modify_step, scratch
+from ...numerics.scratch import scratch
+from .chain_step import SYM_INDEX, UPPER_ROWS, ChainState, as16, couple_step, modify_step
 
 __all__ = ["Station", "chain_free_end", "two_end_chain"]
 

@@ -15,7 +15,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from .chain_step import _invert_in_place, scratch
+from ...numerics.scratch import scratch
+from .chain_step import _invert_in_place
 
 __all__ = ["tip_symmetric"]
 
