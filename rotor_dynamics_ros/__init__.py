@@ -29,7 +29,7 @@ _EXPORTS = {
     "Tool": "model", "Holder": "model", "ModelError": "model", "DEFAULT_MODEL_PATH": "model", "load_model": "model",
     "parse_model": "model", "read_tool_library": "model",
     # tool-tip dynamics
-    "tool_tip_frf": "_api", "ToolTipFrf": "assembly", "Assembly": "assembly",
+    "tool_tip_frf": "_api", "ToolTipFrf": "io", "Assembly": "assembly",
     "natural_frequencies": "_api", "campbell": "_api", "Mode": "fem", "Campbell": "fem",
     # stability
     "CuttingConditions": "stability", "stability_lobes": "_api", "stability_boundary": "stability",

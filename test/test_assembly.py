@@ -7,6 +7,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from reference_chain import reference_chain
 from rotor_dynamics_ros.assembly.assembly import Assembly, ToolTipFrf
 from rotor_dynamics_ros.model import (DEFAULT_MODEL_PATH, Bearing, Joint, Material, Model, ModelError,
                                       Segment, Tool, load_model)
@@ -210,8 +211,8 @@ def test_family_coordinate_walk_equals_station_order_coupling(speed_rpm):
     near singular) against the same chain built from the public station-order functions
     (segment_receptance, structural_modification, tip_receptance), default model, closed-form
     segments; includes 900–1000 Hz, where a family block of the 40 000 rpm chain is near singular."""
-    from rotor_dynamics_ros.assembly.bearings import bearing_dynamic_stiffness, structural_modification
-    from rotor_dynamics_ros.assembly.coupling import tip_receptance
+    from rotor_dynamics_ros.assembly.bearings import bearing_dynamic_stiffness
+    from rotor_dynamics_ros.assembly.reference import structural_modification, tip_receptance
     from rotor_dynamics_ros.beam import segment_receptance
 
     model = load_model(DEFAULT_MODEL_PATH)
@@ -229,42 +230,6 @@ def test_family_coordinate_walk_equals_station_order_coupling(speed_rpm):
     got = Assembly(model).tool_tip_frf("T1", speed_rpm, f, method="exact").R
     scale = np.abs(R).max(axis=(1, 2), keepdims=True)
     assert np.max(np.abs(got - R) / scale) < 1e-7
-
-
-def _station_order_chain(model, tool_id, f, speed_rpm):
-    """Reference for the assembly's chain: the public station-order functions, every bearing's full
-    dynamic stiffness added where it sits (structural_modification on all 4 DOFs), the spindle cut
-    at interior bearings, closed-form segments, the holder joint in the coupling."""
-    from rotor_dynamics_ros.assembly.bearings import bearing_dynamic_stiffness, structural_modification
-    from rotor_dynamics_ros.assembly.coupling import tip_receptance
-    from rotor_dynamics_ros.beam import segment_receptance
-
-    def seg_r(seg):
-        return segment_receptance(seg, model.material, f, speed_rpm, method="exact")
-
-    def modify(A, dofs, z):
-        for b in model.bearings:
-            if abs(b.position - z) < 1e-9:
-                A = structural_modification(A, dofs, bearing_dynamic_stiffness(b, f, speed_rpm))
-        return A
-
-    cuts = sorted({b.position for b in model.bearings})
-    pieces, z0 = [], 0.0
-    for seg in model.spindle_segments:
-        stops = [z0, *[c for c in cuts if z0 + 1e-9 < c < z0 + seg.length - 1e-9], z0 + seg.length]
-        pieces += [(replace(seg, length=b - a), a, b) for a, b in zip(stops[:-1], stops[1:])]
-        z0 += seg.length
-    R = None
-    for seg, a, b in pieces:
-        B = seg_r(seg)
-        R = modify(B, range(4), a)[:, 4:, 4:] if R is None else tip_receptance(R, B)
-        R = modify(R, range(4), b)
-    for j, seg in enumerate(model.holder_segments):
-        joint = model.holder_joint if j == 0 else None
-        R = tip_receptance(R, seg_r(seg), joint=joint, frequency_hz=f if joint else None)
-    for seg in model.tool(tool_id).segments:
-        R = tip_receptance(R, seg_r(seg))
-    return R
 
 
 @pytest.mark.parametrize("speed_rpm", [-25000.0, 0.0, 40000.0])
@@ -289,7 +254,7 @@ def test_deferred_bearing_anisotropy_equals_modification_in_place(variant, speed
     else:
         model = replace(model, holder_joint=Joint(2e8, 3e6, 40.0, 2.0))
     f = np.r_[np.linspace(900.0, 1000.0, 41), GRID[1::9]]
-    ref = _station_order_chain(model, "T1", f, speed_rpm)
+    ref = reference_chain(model, model.tool("T1"), f, speed_rpm, "exact")
     got = Assembly(model).tool_tip_frf("T1", speed_rpm, f, method="exact").R
     scale = np.abs(ref).max(axis=(1, 2), keepdims=True)
     assert np.max(np.abs(got - ref) / scale) < 1e-7

@@ -4,7 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rotor_dynamics_ros.assembly.bearings import bearing_dynamic_stiffness, structural_modification
+from rotor_dynamics_ros.assembly.bearings import bearing_dynamic_stiffness
+from rotor_dynamics_ros.assembly.reference import structural_modification
 from rotor_dynamics_ros.model import Bearing, Material, Segment
 from rotor_dynamics_ros.beam import segment_receptance
 

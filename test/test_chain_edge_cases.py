@@ -11,6 +11,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from reference_chain import reference_chain as station_order
 from rotor_dynamics_ros.assembly.assembly import Assembly
 from rotor_dynamics_ros.model import DEFAULT_MODEL_PATH, Bearing, Joint, Material, Segment, load_model
 
@@ -21,38 +22,6 @@ T1 = MODEL.tool("T1")
 F = np.r_[np.linspace(900.0, 1000.0, 6), np.arange(5.0, 4500.0, 150.0)]
 TOOL_JOINT = Joint(2e8, 5e5, 30.0, 1.0)
 HOLDER_JOINT = Joint(5e8, 2e6, 200.0)
-
-
-def station_order(model, tool, f, speed_rpm, method="exact"):
-    """(n, 4, 4) tool-tip receptance from the station-order functions: spindle cut at interior
-    bearings, every bearing modified in where it sits, holder and tool joints in the couplings."""
-    from rotor_dynamics_ros.assembly.bearings import bearing_dynamic_stiffness, structural_modification
-    from rotor_dynamics_ros.assembly.coupling import tip_receptance
-    from rotor_dynamics_ros.beam import segment_receptance
-
-    def seg_r(seg):
-        return segment_receptance(seg, seg.material or model.material, f, speed_rpm, method=method)
-
-    def modify(A, z):
-        for b in model.bearings:
-            if abs(b.position - z) < 1e-9:
-                A = structural_modification(A, range(4), bearing_dynamic_stiffness(b, f, speed_rpm))
-        return A
-
-    cuts = sorted({b.position for b in model.bearings})
-    R, z0 = None, 0.0
-    for seg in model.spindle_segments:
-        stops = [z0, *[c for c in cuts if z0 + 1e-9 < c < z0 + seg.length - 1e-9], z0 + seg.length]
-        for a, b in zip(stops[:-1], stops[1:]):
-            B = seg_r(replace(seg, length=b - a))
-            R = modify(B, a)[:, 4:, 4:] if R is None else tip_receptance(R, B)  # end 1's DOFs first
-            R = modify(R, b)
-        z0 += seg.length
-    for chain, joint in ((model.holder_segments, model.holder_joint), (tool.segments, tool.joint)):
-        for j, seg in enumerate(chain):
-            jj = joint if j == 0 else None
-            R = tip_receptance(R, seg_r(seg), joint=jj, frequency_hz=f if jj else None)
-    return R
 
 
 def rel_err(got, ref):

@@ -4,8 +4,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from rotor_dynamics_ros.assembly.coupling import (couple_flexible, couple_rigid, joint_dynamic_stiffness,
-                                         tip_receptance)
+from rotor_dynamics_ros.assembly.joints import joint_dynamic_stiffness
+from rotor_dynamics_ros.assembly.reference import couple_flexible, couple_rigid, tip_receptance
 from rotor_dynamics_ros.model import Joint, Material, Segment
 from rotor_dynamics_ros.beam import segment_receptance
 
@@ -99,7 +99,7 @@ def test_whirl_block_coupling_equals_station_coupling():
     """tip_whirl_t (2×2 family blocks in whirl coordinates) against the plain 4×4 station-order
     tip coupling, for a spinning segment on a base that mixes the families (asymmetric, cross-coupled
     receptance, as after a bearing)."""
-    from rotor_dynamics_ros.assembly.coupling import tip_t
+    from rotor_dynamics_ros.assembly.reference import tip_t
     from rotor_dynamics_ros.assembly.family.family_coupling import WHIRL_T, WHIRL_T_INV, from_family_t, tip_whirl_t, to_family_t
     from rotor_dynamics_ros.beam import section_of, segment_t, segment_whirl_t
 
@@ -157,8 +157,8 @@ def test_schur_tip_coupling_equals_station_coupling(joint, monkeypatch):
     4×4 station-order coupling tip_t; then with the cancellation threshold raised so that every
     frequency takes the dense fallback."""
     import rotor_dynamics_ros.assembly.family.chain_step as cs
-    from rotor_dynamics_ros.assembly.bearings import modify_t
-    from rotor_dynamics_ros.assembly.coupling import joint_compliance_t, tip_t
+    from rotor_dynamics_ros.assembly.joints import joint_compliance_t
+    from rotor_dynamics_ros.assembly.reference import modify_t, tip_t
     from rotor_dynamics_ros.assembly.family.family_coupling import from_family_t, to_family_t
     from rotor_dynamics_ros.model import Joint
     from rotor_dynamics_ros.beam import section_of, segment_t, segment_whirl_t

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.ndimage import maximum_filter1d
 
-from rotor_dynamics_ros.assembly.bearings import structural_modification
+from rotor_dynamics_ros.assembly.reference import structural_modification
 from rotor_dynamics_ros.model import Material, Segment
 from rotor_dynamics_ros.beam import natural_frequencies, segment_receptance
 

@@ -35,17 +35,17 @@ from ..numerics.checks import check_frequency_hz, check_speed_rpm
 from ..numerics.vocabulary import RECEPTANCE_METHODS
 from .static import base_static_compliance
 from .bearings import bearing_whirl_stiffness_t
-from .coupling import joint_compliance_t
+from .joints import joint_compliance_t
 from .bearing_reduction import BearingReduction, GrowingReduction
 from .family.family_coupling import station_from_family, tip_frf_from_family, to_family_t
 from ..numerics.scratch import scratch
 from .family.chain_step import UPPER_ROWS
 from .family.spindle_chain import Station, chain_free_end
-from .result import ToolTipFrf
+from ..io import ToolTipFrf
 from .tapers import stepped
 from .tool_side import ToolSide, positive
 
-__all__ = ["Assembly", "ToolTipFrf"]  # ToolTipFrf: result.py
+__all__ = ["Assembly", "ToolTipFrf"]  # ToolTipFrf: io/tool_tip_frf.py
 
 _Z_TOL = 1e-9  # m: a bearing this close to a segment end sits at that end
 _LOWER_ROWS = tuple(4 * (r % 4) + r // 4 for r in UPPER_ROWS)  # the transposed entries

@@ -26,7 +26,7 @@ from ..numerics.batched import solve
 from .bearings import bearing_whirl_stiffness_t
 from ..numerics.scratch import scratch
 from .family.chain_step import ChainState, as16, couple_step
-from .coupling import joint_compliance_t
+from .joints import joint_compliance_t
 from .family.family_coupling import family_transform
 
 __all__ = ["BearingReduction", "GrowingReduction"]

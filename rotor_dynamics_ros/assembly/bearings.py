@@ -1,4 +1,4 @@
-"""Bearings as structural modifications (Özgüven 1990; Özşahin et al. 2014, eqs. 73–79).
+"""A bearing's stiffness, in the forms the coupling needs (Özşahin et al. 2014, eq. 73).
 
 A bearing at a station exerts −D q on the structure, with the dynamic stiffness D (n, 4, 4) on
 (ux, θy, uy, θx) (viscous damping, k + iωc):
@@ -7,21 +7,19 @@ A bearing at a station exerts −D q on the structure, with the dynamic stiffnes
          [kyx + iωcyx, 0,             ky + iωcy,   0            ],
          [0,           0,             0,           kθx + iωcθx  ]]
 (kxy: force in x per displacement in y). kx, ky follow the bearing's speed table
-(``Bearing.stiffness_at``, linear, clamped). The modified receptance is [α'] = [I + α D]⁻¹ α (eq. 74),
-computed in partitioned form so that only the bearing DOFs are inverted (eqs. 75–77):
-    α' = α − α[:, b] (I + D α[b, b])⁻¹ D α[b, :].
+(``Bearing.stiffness_at``, linear, clamped). It enters by structural modification (eqs. 74–77):
+reference.py in station order, family/ in whirl-family coordinates (``bearing_whirl_stiffness_t``) for
+the assembly; at 0 Hz as its static stiffness (static.py).
 """
 from __future__ import annotations
-
 
 import numpy as np
 
 from ..numerics.checks import check_speed_rpm
-from ..numerics import batched as bt
-from .family.family_coupling import family_transform, modify2_t, modify_general_t
+from .family.family_coupling import family_transform
 
-__all__ = ["bearing_dynamic_stiffness", "bearing_static_stiffness", "structural_modification",
-           "bearing_dynamic_stiffness_t", "bearing_whirl_stiffness_t", "modify_t"]
+__all__ = ["bearing_dynamic_stiffness", "bearing_static_stiffness", "bearing_dynamic_stiffness_t",
+           "bearing_whirl_stiffness_t"]
 
 
 def _kc(bearing, speed_rpm):
@@ -77,37 +75,6 @@ def bearing_whirl_stiffness_t(bearings, frequency_hz, speed_rpm):
     return D, idx
 
 
-def modify_t(alpha: np.ndarray, idx, D: np.ndarray) -> np.ndarray:
-    """structural_modification in frequency-last layout: alpha (m, m, n), D (k, k, n)."""
-    idx = list(idx)
-    k = len(idx)
-    if k == 2 and alpha.shape[0] == 4:  # a translational bearing on a station: 2×2 closed form
-        return modify2_t(alpha, idx, D)
-    return modify_general_t(alpha, idx, D)
-
-
 def bearing_static_stiffness(bearing, speed_rpm) -> np.ndarray:
     """(4, 4) real stiffness of ``bearing`` at speed_rpm (its dynamic stiffness at 0 Hz)."""
     return _kc(bearing, speed_rpm)[0]
-
-
-def structural_modification(alpha: np.ndarray, dof_index, D: np.ndarray) -> np.ndarray:
-    """Receptance after adding dynamic stiffness D on the DOFs ``dof_index`` (eqs. 74–77).
-
-    alpha (n, m, m) original receptance; dof_index: k distinct indices into the m DOFs;
-    D (n, k, k) or (k, k) dynamic stiffness there. Returns (n, m, m); only k×k systems are solved.
-    """
-    alpha = np.asarray(alpha)
-    if alpha.ndim != 3 or alpha.shape[1] != alpha.shape[2]:
-        raise ValueError(f"alpha: must be (n, m, m), got shape {alpha.shape}")
-    idx = np.asarray(dof_index, dtype=int).ravel()
-    n, m = alpha.shape[0], alpha.shape[1]
-    if idx.size == 0 or len(set(idx.tolist())) != idx.size or idx.min() < 0 or idx.max() >= m:
-        raise ValueError(f"dof_index: must be distinct indices in 0..{m - 1}, got {list(idx)}")
-    D = np.asarray(D, dtype=complex)
-    k = idx.size
-    if D.shape == (k, k):
-        D = np.broadcast_to(D, (n, k, k))
-    if D.shape != (n, k, k):
-        raise ValueError(f"D: must be ({k}, {k}) or ({n}, {k}, {k}), got {D.shape}")
-    return bt.from_t(modify_t(bt.to_t(alpha), idx.tolist(), bt.to_t(D)))

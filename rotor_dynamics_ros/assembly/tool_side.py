@@ -9,7 +9,7 @@ from ..beam import RPM_TO_RAD_S, prepare_sections, section_of
 from ..numerics.checks import check_frequency_hz, check_speed_rpm
 from ..numerics.scratch import scratch
 from .family.chain_step import SymmetricRows
-from .coupling import joint_compliance_t
+from .joints import joint_compliance_t
 from .family.family_coupling import from_family_t, tip_whirl_t, to_family_t
 from .family.spindle_chain import two_end_chain
 from .static import tool_static_compliance

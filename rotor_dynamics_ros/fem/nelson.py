@@ -29,7 +29,7 @@ from scipy.linalg import LinAlgError, solve_banded
 from ..numerics.checks import check_speed_rpm
 from ..model import Bearing, Material, Model, Segment
 
-from ..assembly import ToolTipFrf
+from ..io import ToolTipFrf
 
 __all__ = ["DEFAULT_MAX_ELEMENT_LENGTH", "FemSystem", "cowper_shear_coefficient", "element_matrices",
            "fem_system", "model_fem_system", "fem_tool_tip_frf", "fem_segment_receptance"]

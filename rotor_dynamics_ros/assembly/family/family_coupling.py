@@ -3,7 +3,7 @@
 An axisymmetric segment's 4×4 station receptance is block diagonal in the forward/backward whirl
 coordinates (planar ones at Ω = 0), so coupling isotropic segments needs 2×2 block algebra instead of
 4×4 solves; only bearings with kx ≠ ky or cross terms couple the two families, on their own DOFs
-(`modify2_t`). Same equations as coupling.py (eqs. 64–72), arrays frequency-last (…, n).
+(`modify2_t`). Same equations as reference.py (eqs. 64–72), arrays frequency-last (…, n).
 """
 from __future__ import annotations
 
@@ -264,7 +264,7 @@ def tip_whirl_t(R: np.ndarray, Hf: np.ndarray, Hb: np.ndarray, Cj: np.ndarray | 
 def modify2_t(R: np.ndarray, idx, D: np.ndarray) -> np.ndarray:
     """Structural modification (eqs. 75–77) of a (4, 4, n) receptance by a dynamic stiffness
     D (2, 2, n) on the two DOFs idx: R − R[:, b] (I + D R[b, b])⁻¹ D R[b, :], by closed-form 2×2
-    algebra (near-singular frequencies: ``bearings.modify_t``'s general path)."""
+    algebra (near-singular frequencies: ``modify_general_t``)."""
     n = R.shape[-1]
     bad = np.zeros(n, dtype=bool)
     ws = _arena(n)
@@ -294,7 +294,7 @@ def modify2_t(R: np.ndarray, idx, D: np.ndarray) -> np.ndarray:
 
 
 def modify_general_t(alpha: np.ndarray, idx, D: np.ndarray) -> np.ndarray:
-    """modify_t by the general batched LU (any m, k)."""
+    """The structural modification of ``modify2_t`` by the general batched LU (any m, k)."""
     idx = list(idx)
     k, n = len(idx), alpha.shape[-1]
     a_bb = alpha[np.ix_(idx, idx)]

@@ -1,22 +1,33 @@
-"""Receptance coupling of substructures (Özşahin et al. 2014, eqs. 64–72).
+"""The paper's steps 2–4 as it writes them (Özşahin et al. 2014, eqs. 64–79): the readable reference.
+
+These functions work in station order on whole receptance matrices, one equation per function, and
+nothing answers through them: the answers come from `Assembly` (assembly.py), which does the same steps
+in whirl-family coordinates, blocked by frequency and cached (family/). The tests hold that fast path
+to these (test_reference_path.py, test_assembly.py, test_chain_edge_cases.py), so a change here
+changes no answer, and a fix of the physics belongs in both.
 
 All receptances are complex arrays vectorized over frequency: a two-end substructure is (n, 8, 8)
 with rows/cols [end1(ux, θy, uy, θx), end2(ux, θy, uy, θx)] (docs/design.md), q = α f, forces and
 moments applied to the structure, in global directions (so no sign flips at a joint).
 
-Joining A's end 2 to B's end 1 (compatibility q_A2 = q_B1 for a rigid joint, q_B1 − q_A2 = K_j⁻¹ g
-for a flexible one; equilibrium f_A2 + f_B1 = 0, no external load at the joint) gives, with
-X = (A22 + B11 + K_j⁻¹)⁻¹,
+Receptance coupling (eqs. 64–72). Joining A's end 2 to B's end 1 (compatibility q_A2 = q_B1 for a
+rigid joint, q_B1 − q_A2 = K_j⁻¹ g for a flexible one; equilibrium f_A2 + f_B1 = 0, no external load
+at the joint) gives, with X = (A22 + B11 + K_j⁻¹)⁻¹,
     C11 = A11 − A12 X A21,   C12 = A12 X B12,   C21 = B21 X A21,   C22 = B22 − B21 X B12.
+
+Structural modification (eqs. 73–79; Özgüven 1990). A bearing of dynamic stiffness D (bearings.py)
+on DOFs b gives [α'] = [I + α D]⁻¹ α (eq. 74), computed in partitioned form so that only the
+bearing DOFs are inverted (eqs. 75–77):
+    α' = α − α[:, b] (I + D α[b, b])⁻¹ D α[b, :].
 """
 from __future__ import annotations
 
 import numpy as np
 
 from ..numerics import batched as bt
+from .joints import joint_dynamic_stiffness
 
-__all__ = ["couple_rigid", "couple_flexible", "tip_receptance", "joint_dynamic_stiffness",
-           "tip_t", "joint_compliance_t"]
+__all__ = ["couple_rigid", "couple_flexible", "tip_receptance", "tip_t", "structural_modification", "modify_t"]
 
 
 def _blocks(M: np.ndarray, name: str):
@@ -29,18 +40,6 @@ def _blocks(M: np.ndarray, name: str):
 def _check_n(n: int, arr: np.ndarray, name: str) -> None:
     if arr.shape[0] != n:
         raise ValueError(f"{name}: has {arr.shape[0]} frequencies, expected {n}")
-
-
-def joint_dynamic_stiffness(joint, frequency_hz) -> np.ndarray:
-    """(n, 4, 4) dynamic stiffness of a flexible joint on (ux, θy, uy, θx): translational
-    k_t + iωc_t (N/m) on ux, uy and rotational k_r + iωc_r (N m/rad) on θy, θx."""
-    w = 2.0 * np.pi * np.asarray(frequency_hz, dtype=float)
-    kt = joint.translational_stiffness + 1j * w * joint.translational_damping
-    kr = joint.rotational_stiffness + 1j * w * joint.rotational_damping
-    K = np.zeros((w.size, 4, 4), dtype=complex)
-    K[:, 0, 0] = K[:, 2, 2] = kt
-    K[:, 1, 1] = K[:, 3, 3] = kr
-    return K
 
 
 def _joint_compliance(n: int, joint_dynamic_stiffness) -> np.ndarray | None:
@@ -74,19 +73,6 @@ def _couple(A, B, Cj):
     C[4:, :4] = bt.mm(Bt[4:, :4], XA21)
     C[4:, 4:] = Bt[4:, 4:] - bt.mm(Bt[4:, :4], XB12)
     return bt.from_t(C)
-
-
-def joint_compliance_t(joint, frequency_hz) -> np.ndarray:
-    """(4, 4, n) compliance of a model.Joint (frequency-last layout): diagonal 1/(k + iωc)."""
-    w = 2.0 * np.pi * np.asarray(frequency_hz, dtype=float)
-    kt = joint.translational_stiffness + 1j * w * joint.translational_damping
-    kr = joint.rotational_stiffness + 1j * w * joint.rotational_damping
-    if np.any(kt == 0) or np.any(kr == 0):
-        raise ValueError("joint: translational and rotational stiffness must be nonzero")
-    C = np.zeros((4, 4, w.size), dtype=complex)
-    C[0, 0] = C[2, 2] = 1.0 / kt
-    C[1, 1] = C[3, 3] = 1.0 / kr
-    return C
 
 
 def tip_t(R: np.ndarray, B: np.ndarray, Cj: np.ndarray | None = None) -> np.ndarray:
@@ -128,3 +114,34 @@ def tip_receptance(R_base_free_end: np.ndarray, B: np.ndarray, joint=None, frequ
         joint = joint_dynamic_stiffness(joint, frequency_hz)
     Cj = _joint_compliance(R.shape[0], joint)
     return bt.from_t(tip_t(bt.to_t(R), bt.to_t(B), None if Cj is None else bt.to_t(Cj)))
+
+
+def modify_t(alpha: np.ndarray, idx, D: np.ndarray) -> np.ndarray:
+    """structural_modification in frequency-last layout: alpha (m, m, n), D (k, k, n);
+    α − α[:, b] (I + D α[b, b])⁻¹ D α[b, :] by a batched LU of the k×k system (eq. 77)."""
+    idx = list(idx)
+    k, n = len(idx), alpha.shape[-1]
+    X = bt.solve(bt.eye(k, n) + bt.mm(D, alpha[np.ix_(idx, idx)]), bt.mm(D, alpha[idx]))
+    return alpha - bt.mm(alpha[:, idx], X)
+
+
+def structural_modification(alpha: np.ndarray, dof_index, D: np.ndarray) -> np.ndarray:
+    """Receptance after adding dynamic stiffness D on the DOFs ``dof_index`` (eqs. 74–77).
+
+    alpha (n, m, m) original receptance; dof_index: k distinct indices into the m DOFs;
+    D (n, k, k) or (k, k) dynamic stiffness there. Returns (n, m, m); only k×k systems are solved.
+    """
+    alpha = np.asarray(alpha)
+    if alpha.ndim != 3 or alpha.shape[1] != alpha.shape[2]:
+        raise ValueError(f"alpha: must be (n, m, m), got shape {alpha.shape}")
+    idx = np.asarray(dof_index, dtype=int).ravel()
+    n, m = alpha.shape[0], alpha.shape[1]
+    if idx.size == 0 or len(set(idx.tolist())) != idx.size or idx.min() < 0 or idx.max() >= m:
+        raise ValueError(f"dof_index: must be distinct indices in 0..{m - 1}, got {list(idx)}")
+    D = np.asarray(D, dtype=complex)
+    k = idx.size
+    if D.shape == (k, k):
+        D = np.broadcast_to(D, (n, k, k))
+    if D.shape != (n, k, k):
+        raise ValueError(f"D: must be ({k}, {k}) or ({n}, {k}, {k}), got {D.shape}")
+    return bt.from_t(modify_t(bt.to_t(alpha), idx.tolist(), bt.to_t(D)))

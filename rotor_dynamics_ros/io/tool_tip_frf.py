@@ -1,11 +1,14 @@
-"""The result of a tool-tip computation: ``ToolTipFrf`` (the FRF H, and the 4×4 R formed on demand)."""
+"""The result of a tool-tip computation, whichever path made it (the receptance coupling of assembly/, the
+FEM reference of fem/): ``ToolTipFrf``, the FRF H, and the 4×4 R formed on demand. It lives here, below
+both, so that the FEM reference does not import the code it checks."""
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
 
-from ..io import figures, write_frf
+from . import figures
+from .frf_files import write_frf
 
 __all__ = ["ToolTipFrf"]
 
