@@ -296,3 +296,51 @@ def test_column_blocks_do_not_change_the_result(monkeypatch):
             m.setattr(tc, "_BLOCK", 45)
             blocked = Assembly(model).tool_tip_frf("T1", speed, f)
         np.testing.assert_allclose(blocked.H, one.H, rtol=1e-12, atol=1e-12 * np.abs(one.H).max())
+
+
+def test_polling_stops_a_computation_within_it_and_caches_nothing_partial():
+    """Assembly.polling(poll): poll() runs before each segment of every computation inside the block;
+    what it raises reaches the caller; nothing of the stopped computation is cached, so the same call
+    afterwards equals a fresh Assembly's; nested blocks restore the outer poll, and none runs after."""
+    from rotor_dynamics_ros.assembly.tapers import stepped
+
+    model = load_model(DEFAULT_MODEL_PATH)
+    f = GRID[1::5]
+    asm = Assembly(model)
+    n = {part: len(stepped(segments)) for part, segments in (
+        ("spindle", model.spindle_segments), ("holder", model.holder_segments),
+        ("T1", model.tool("T1").segments), ("T2", model.tool("T2").segments))}
+    n["spindle"] = len(asm._pieces)  # cut at the bearings inside segments
+
+    class Stop(Exception):
+        pass
+
+    calls = []
+    with asm.polling(lambda: calls.append(1)):
+        asm.tool_tip_frf("T1", 12000.0, f)
+        assert len(calls) == n["spindle"] + n["holder"] + n["T1"]  # once per segment of each chain
+        asm.tool_tip_frf("T2", 12000.0, f)  # the same base, cached: the cutter's segments only
+        assert len(calls) == n["spindle"] + n["holder"] + n["T1"] + n["T2"]
+    asm.tool_tip_frf("T2", 13000.0, f)
+    assert len(calls) == n["spindle"] + n["holder"] + n["T1"] + n["T2"]  # nothing polled outside the block
+
+    def stop_third():
+        calls.append(1)
+        if len(calls) == 3:
+            raise Stop
+
+    calls.clear()
+    asm = Assembly(model)
+    with pytest.raises(Stop), asm.polling(stop_third):
+        asm.tool_tip_frf("T2", 20000.0, f)
+    assert len(calls) == 3 and asm.stats["spindle_builds"] == 0  # stopped inside the spindle chain
+    again = asm.tool_tip_frf("T2", 20000.0, f)
+    np.testing.assert_array_equal(again.R, Assembly(model).tool_tip_frf("T2", 20000.0, f).R)
+
+    outer, inner = [], []
+    with asm.polling(lambda: outer.append(1)):
+        with asm.polling(lambda: inner.append(1)):
+            asm.tool_tip_frf("T1", 21000.0, f)
+        n_inner, n_outer = len(inner), len(outer)
+        asm.tool_tip_frf("T1", 22000.0, f)
+    assert n_inner > 0 and n_outer == 0 and len(outer) > 0 and len(inner) == n_inner

@@ -1,13 +1,12 @@
-"""Steps 2–4 of the paper: segments joined by receptance coupling (through flexible joints where there are
-some, joints.py), bearings (bearings.py) added by structural modification, the tool coupled to the stored spindle–holder receptances
-at its tip. The answers come from `Assembly` (assembly.py, with its caches); reference.py holds the same
-steps as the paper writes them, in station order, as the readable reference the fast path is tested
-against. The f = 0 limit is solved statically (static.py).
+"""Steps 2–4 of the paper: segments joined by receptance coupling (through flexible joints where there
+are some, joints.py), bearings (bearings.py) added by structural modification, the tool coupled to the
+stored spindle–holder receptances at its tip. The answers come from `Assembly` (assembly.py, with its
+caches); reference.py holds the same steps as the paper writes them, in station order, as the readable
+reference the fast path is tested against. The f = 0 limit is solved statically (static.py).
 
 The machinery for speed lives in family/, behind names that say what it computes: the chain of
 segments in whirl-family coordinates and the tip coupling by a Schur complement, each tested against
-the station-order equations here. The tool side with its holders is tool_side.py; tapered segments are
-coupled as uniform steps (tapers.py).
+the station-order equations of reference.py. Tapered segments are coupled as uniform steps (tapers.py).
 """
 from .assembly import Assembly, ToolTipFrf
 from .bearing_reduction import BearingReduction

@@ -22,6 +22,7 @@ assembly is not. Entries at exactly 0 Hz are computed as a static problem instea
 """
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import math
 from collections import OrderedDict
@@ -30,20 +31,21 @@ from dataclasses import replace
 import numpy as np
 
 from ..beam import RPM_TO_RAD_S, modal_family_rows, prepare_sections, section_of, segment_whirl_t
+from ..io import ToolTipFrf
 from ..model import Holder
 from ..numerics.checks import check_frequency_hz, check_speed_rpm
-from ..numerics.vocabulary import RECEPTANCE_METHODS
-from .static import base_static_compliance
-from .bearings import bearing_whirl_stiffness_t
-from .joints import joint_compliance_t
-from .bearing_reduction import BearingReduction, GrowingReduction
-from .family.family_coupling import station_from_family, tip_frf_from_family, to_family_t
 from ..numerics.scratch import scratch
-from .family.chain_step import UPPER_ROWS
-from .family.spindle_chain import Station, chain_free_end
-from ..io import ToolTipFrf
+from ..numerics.vocabulary import RECEPTANCE_METHODS
+from .bearing_reduction import BearingReduction, GrowingReduction
+from .bearings import bearing_whirl_stiffness_t
+from .family.chain_step import UPPER_ROWS, SymmetricRows
+from .family.family_coupling import (from_family_t, station_from_family, tip_frf_from_family, tip_whirl_t,
+                                     to_family_t)
+from .family.spindle_chain import Station, chain_free_end, two_end_chain
+from .family.tip_coupling import tip_symmetric
+from .joints import joint_compliance_t
+from .static import base_static_compliance, tool_static_compliance
 from .tapers import stepped
-from .tool_side import ToolSide, positive
 
 __all__ = ["Assembly", "ToolTipFrf"]  # ToolTipFrf: io/tool_tip_frf.py
 
@@ -57,7 +59,19 @@ def _in_order(blocks, speed):
     return blocks[::-1] if speed < 0 else blocks
 
 
-class Assembly(ToolSide):
+def _nbytes(blocks) -> int:
+    """Bytes held by a segment's (H_f, H_b) (one array at Ω = 0, where they are the same)."""
+    return sum(h.nbytes for h in {id(h): h for h in blocks}.values())
+
+
+def positive(f: np.ndarray) -> np.ndarray:
+    """The frequencies > 0 of a grid (a view for the usual grid from 0 Hz)."""
+    if f.size and f[0] <= 0 and np.all(f[1:] > 0):
+        return f[1:]
+    return f if np.all(f > 0) else f[f > 0]
+
+
+class Assembly:
     """Tool-tip FRFs of ``model`` (model.Model) with the spindle+bearings+holder receptance cached.
 
     cache_size: number of (speed, frequency grid, method, end) entries kept (least recently used
@@ -88,11 +102,7 @@ class Assembly(ToolSide):
                            tool_chains=0)
         self._pieces, self._stations = self._spindle_layout()
         self._holder_pieces = stepped(model.holder_segments)
-        # interrupt(): if set, polled before each segment's receptance rows (~0.1-1 ms apart) of any
-        # computation; it may raise to abandon it. Caches are written only once a result is complete,
-        # so nothing partial is kept. The pipeline sets it while a stability boundary runs, so that a
-        # tool change is answered within a segment rather than after a whole FRF (up to 0.15 s).
-        self.interrupt = None
+        self._poll = None  # the stop check of the innermost `polling` block, if any
         # which base ends a chain pass forms: the model holder's free end, the nose (tools on own holders)
         self._want = {"holder": not all(self._own_holder(t) for t in model.tools),
                       "nose": any(self._own_holder(t) for t in model.tools)}
@@ -100,6 +110,24 @@ class Assembly(ToolSide):
     @property
     def stats(self) -> dict:
         return dict(self._stats)
+
+    @contextlib.contextmanager
+    def polling(self, poll):
+        """A block inside which every computation of this Assembly calls ``poll()`` before each segment's
+        receptance rows (~0.1–1 ms apart), the stop check of a long computation: a stability boundary's
+        FRFs then end within a segment of a new input rather than after a whole FRF (up to 0.15 s).
+
+        poll() returns to go on, or raises to stop; what it raises reaches the caller of the computation
+        unchanged, and nothing partial is cached (every cache is written only once its result is
+        complete), so the same call later computes afresh. poll=None: no check inside the block. Blocks
+        nest: an inner block's poll replaces the outer one inside it, and the outer one holds again
+        after it. The check belongs to this Assembly, so it applies to a computation by any thread;
+        give each computing thread its own Assembly (the node's worker owns its pipeline's)."""
+        outer, self._poll = self._poll, poll
+        try:
+            yield self
+        finally:
+            self._poll = outer
 
     def clear_cache(self) -> None:
         self._cache.clear()
@@ -241,8 +269,8 @@ class Assembly(ToolSide):
         """The segment's two family blocks as their 10 distinct rows (``chain_step.SymmetricRows``
         layout) over both families, (10, 2n) [family 0 | family 1] in the order of the family
         coordinates (``_in_order``); the analytical sum writes them straight into ``buf`` (≥ 32 n)."""
-        if self.interrupt is not None:
-            self.interrupt()
+        if self._poll is not None:
+            self._poll()
         n = f.size
         if method == "analytical":
             sec = section_of(seg, self._material(seg))
@@ -334,6 +362,140 @@ class Assembly(ToolSide):
         if len(tool.segments) == 0:
             raise ValueError(f"tool {tool.id!r}: segments must not be empty")
         return tool
+
+    # ---- the tool side: segment chains on a cached base, own holders -----------------------------
+    def _prefetch(self, groups, f, speed, method, grid) -> None:
+        """The eigen-solutions of every group of pieces whose chain is not cached yet, in one call
+        (a root search costs about as much for one section as for several); grid: the key of f's
+        positive frequencies."""
+        todo = []
+        for pieces in groups:
+            secs = tuple(section_of(p, self._material(p)) for p in pieces)
+            if ("chain", secs, speed, grid, method) not in self._seg_cache:
+                todo.extend(secs)
+        if len(todo) > 1:
+            prepare_sections(todo, 2.0 * np.pi * positive(f), speed * RPM_TO_RAD_S, method)
+
+    def prepare_holder_ends(self, tools, speed_rpm, frequency_hz, method: str = "analytical",
+                            max_bytes: int | None = None) -> int:
+        """Compute and cache, at speed_rpm on frequency_hz (n,) Hz, the free-end receptance of every
+        distinct own holder among ``tools`` (the cached part of a later tool change to any of them:
+        the change then couples the cutter alone), and the spindle nose under them. At most
+        max_bytes of holder ends (default: half the tool cache, 256 n bytes each), first come first;
+        they stay cached (outside the LRU) until this is called at another speed or grid.
+        Returns how many were computed (not already cached)."""
+        speed = check_speed_rpm(speed_rpm)
+        f = check_frequency_hz(frequency_hz)
+        method = self._method(method)
+        budget = self._seg_cache_limit // 2 if max_bytes is None else int(max_bytes)
+        # Pinned outside the LRU: a background boundary's FRFs (tens of MB) would evict them otherwise.
+        # One speed at a time, the one being machined at.
+        fpos, full = positive(f), self._grid_key(f)
+        grid = (full, full if fpos.size == f.size else self._grid_key(fpos))  # as tool_tip_frf keys them
+        # keys: ("holder-end", sections, joint, speed, grid, method)
+        self._pinned = {k: v for k, v in self._pinned.items() if k[3:] == (speed, full, method)}
+        seen, computed = set(), 0
+        for tool in tools:
+            own = self._own_holder(tool)
+            if own is None or own in seen:
+                continue
+            seen.add(own)
+            if 256 * f.size * len(seen) > budget:
+                break
+            before = self._stats["holder_builds"]
+            self._prefetch((own[0],), f, speed, method, grid[1])
+            self._holder_end(own, speed, f, method, grid, pin=True)
+            computed += self._stats["holder_builds"] - before
+        return computed
+
+    def _holder_end(self, own, speed, f, method, grid=None, pin: bool = False):
+        """(4, 4, n) family-coordinate receptance at the free end of an own holder (``_own_holder``:
+        (pieces, joint)) on the cached spindle nose, kept in the byte-bounded LRU; grid: (key of f,
+        key of its positive frequencies) if known; pin: also keep it outside the LRU (``_pinned``)."""
+        pieces, joint = own
+        grid = grid or (self._grid_key(f), self._grid_key(positive(f)))
+        key = ("holder-end", tuple(section_of(p, self._material(p)) for p in pieces), joint, speed, grid[0], method)
+        pinned = self._pinned.get(key)
+        if pinned is not None:
+            return pinned
+        hit = self._seg_cache.get(key)
+        if hit is not None:
+            self._seg_cache.move_to_end(key)
+            if pin:
+                self._pinned[key] = hit[0]
+            return hit[0]
+        base = self._base(speed, f, method, "nose", grid=grid[0])
+        R = self._tip_family(base, pieces, joint, f, speed, method, u_only=False, counter="holder_builds",
+                             grid=grid[1])
+        self._remember(key, (R,))
+        if pin:
+            R.setflags(write=False)
+            self._pinned[key] = R
+        return R
+
+    def _tip_family(self, base, pieces, joint, f, speed, method, u_only, counter=None, grid=None):
+        """(4, 4, n) receptance in family coordinates at the free end of ``pieces`` (uniform
+        segments: a tool's, or a holder's) joined through ``joint`` to ``base``, on the whole grid f
+        (f = 0 by the static problem); u_only: only its translational entries are formed (see
+        tip_symmetric); counter: a stats key counted once; grid: the key of f's positive frequencies
+        if known."""
+        if counter is not None:
+            self._stats[counter] += 1
+        R = np.empty((4, 4, f.size), dtype=complex)
+        pos = f > 0
+        if np.all(pos):
+            self._couple(base, pieces, joint, f, speed, method, R, u_only, grid)
+        else:
+            if f.size > 1 and not pos[0] and np.all(pos[1:]):  # the usual grid from 0 Hz: views, no copies
+                self._couple(base[:, :, 1:], pieces, joint, f[1:], speed, method, R[:, :, 1:], u_only, grid)
+            elif np.any(pos):
+                R[:, :, pos] = self._couple(base[:, :, pos], pieces, joint, f[pos], speed, method, None, u_only,
+                                            grid)
+            static_base = from_family_t(base[:, :, [np.argmin(f)]], np.sign(speed))[:, :, 0]
+            R[:, :, ~pos] = to_family_t(tool_static_compliance(static_base, pieces, joint, self._material)[:, :, None],
+                                        np.sign(speed))
+        return R
+
+    def _couple(self, base, pieces, joint, f, speed, method, out=None, u_only=False, grid=None):
+        """The segments are first chained into one two-end receptance per whirl family (cached per
+        geometry and speed), then coupled to the base once (f > 0; grid: its key if known)."""
+        n = f.size
+        C = self._chain(pieces, f, speed, method, grid)
+        Cf, Cb = SymmetricRows(C[:, :n]), SymmetricRows(C[:, n:])
+        Cj = None if joint is None else joint_compliance_t(joint, f)
+        if self._symmetric(speed):
+            return tip_symmetric(base, Cf, Cb, Cj, out=out, u_only=u_only)
+        return tip_whirl_t(base, Cf, Cb, Cj, out=out)
+
+    def _chain(self, pieces, f, speed, method, grid=None):
+        """(10, 2n) two-end family rows (``chain_step.SymmetricRows`` layout) of uniform segments
+        joined end to end (``spindle_chain.two_end_chain``), kept in the tool LRU (f > 0; grid: its
+        key if known)."""
+        secs = tuple(section_of(seg, self._material(seg)) for seg in pieces)
+        grid = self._grid_key(f) if grid is None else grid
+        key = ("chain", secs, speed, grid, method)
+        hit = self._seg_cache.get(key)
+        if hit is not None:
+            self._seg_cache.move_to_end(key)
+            return hit[0]
+        self._stats["tool_chains"] += 1
+        prepare_sections(list(secs), 2.0 * np.pi * f, speed * RPM_TO_RAD_S, method)
+        n = f.size
+        buf = scratch("assembly-segment", (32 * n,))
+        C = two_end_chain(lambda i: self._family_rows(pieces[i], f, speed, method, buf, grid),
+                          len(secs), 2 * n, np.empty((10, 2 * n), dtype=complex))
+        self._remember(key, (C,))
+        return C
+
+    def _remember(self, key, blocks):
+        nbytes = _nbytes(blocks)
+        for h in blocks:
+            h.setflags(write=False)
+        if nbytes <= self._seg_cache_limit:
+            self._seg_cache[key] = blocks
+            self._seg_cache_bytes += nbytes
+            while self._seg_cache_bytes > self._seg_cache_limit:
+                self._seg_cache_bytes -= _nbytes(self._seg_cache.popitem(last=False)[1])
 
     def tool_tip_frf(self, tool, speed_rpm, frequency_hz, method: str = "analytical") -> ToolTipFrf:
         """Tool-tip FRF of ``tool`` (an id in the model or a ``model.Tool``, on its own holder if it

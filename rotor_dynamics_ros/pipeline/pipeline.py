@@ -338,14 +338,8 @@ class Pipeline(Answers):
                 raise BoundaryInterrupted(f"{what} interrupted")
             self._check_stop()
 
-        assemblies = (self.assembly, self.refine_assembly)
-        for a in assemblies:
-            a.interrupt = interrupt
-        try:
+        with self.assembly.polling(interrupt), self.refine_assembly.polling(interrupt):
             return compute()
-        finally:
-            for a in assemblies:
-                a.interrupt = None
 
     def prepare_speed(self, speed_rpm: float, should_stop=None) -> int:
         """Cache at `speed_rpm` what a tool change to any library tool reuses: the free end of each
