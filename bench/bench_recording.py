@@ -252,7 +252,8 @@ def node_latency_on_off(workdir: Path, repeats: int) -> dict:
                 speed = 12000.0 + 37.0 * (len(out["on"]["new_speed_s"]) + len(out["off"]["new_speed_s"]) + 1)
                 out[mode]["new_speed_s"].append(answer(lambda: speed_pub.publish(Float64(data=speed)), tool, speed))
         recording(True)
-        out["messages_recorded"] = node._recorder.messages_written if node._recorder else 0
+        rec = node.recording.recorder
+        out["messages_recorded"] = rec.messages_written if rec else 0
     finally:
         ex.shutdown()
         node.close()

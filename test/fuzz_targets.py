@@ -277,7 +277,7 @@ def raw_tool_changes(draw) -> bytes:
 
 
 def check_raw_tool_change(data: bytes) -> str:
-    """The node's path for a received ToolChange (guard.GuardHost._tool_from_raw without a node): the raw
+    """The node's path for a received ToolChange (guard.tool_from_raw without a node): the raw
     NUL check never raises, deserialization errors are caught, the conversion refuses with ValueError."""
     from rclpy.serialization import deserialize_message
     from rotor_dynamics_msgs.msg import ToolChange

@@ -50,7 +50,7 @@ def test_huge_tool_change_is_refused_and_diagnostics_stay_small(rig, bad, needle
     assert max(len(serialize_message(m)) for m in probe.diag[-2:]) < DIAG_MAX_BYTES
     publish_speed(14000.0)
     answer_for(probe, spin_until, 14000.0, "T1")
-    path = node._recorder.stop()
+    path = node.recording.recorder.stop()
     with open(path, "rb") as f:
         sizes = [len(m.data) for _, c, m in make_reader(f).iter_messages() if c.topic == "/diagnostics"]
     assert sizes and max(sizes) < DIAG_MAX_BYTES
@@ -100,9 +100,11 @@ def test_range_rejections_reach_diagnostics_and_zero_never_rotates(rig):
         publish_speed(15000.0 + len(probe.depth))
     res = node.set_parameters([Parameter("record_max_file_mb", value=0.0)])[0]
     assert res.successful, res.reason  # 0 = no size of its own; the total cap still rotates at half of it
-    assert node._recorder is not None and node._recorder._max_bytes == node._recorder._files.cap // 2 > 0
+    rec = node.recording.recorder
+    assert rec is not None and rec._max_bytes == rec._files.cap // 2 > 0
     assert node.set_parameters([Parameter("record_total_max_mb", value=0.0)])[0].successful
-    assert node._recorder._max_bytes == 0 and node._recorder._files.cap == 0  # never rotate
+    rec = node.recording.recorder
+    assert rec._max_bytes == 0 and rec._files.cap == 0  # never rotate
 
 
 def test_busy_past_the_budget_is_a_warning_and_a_newer_tool_abandons_the_older(rig):
@@ -115,14 +117,14 @@ def test_busy_past_the_budget_is_a_warning_and_a_newer_tool_abandons_the_older(r
     assert spin_until(node.idle, 60.0)
     assert node.set_parameters([Parameter("compute_budget_s", value=0.1)])[0].successful
     probe.tool.publish(_custom("SLOW", n=PART_MAX_SEGMENTS))  # ~0.2-0.5 s per FRF: a boundary of seconds
-    assert spin_until(lambda: node._job is not None and node._job[2] is not None and node._job[2].id == "SLOW",
+    assert spin_until(lambda: (job := node.worker.job) is not None and job[2] is not None and job[2].id == "SLOW",
                       60.0)
     warned = lambda: any(st.level == DiagnosticStatus.WARN and "budget" in st.message  # noqa: E731
                          for m in probe.diag for st in m.status)
     assert spin_until(warned, 60.0)
     probe.tool.publish(_custom("NEXT"))
     answer_for(probe, spin_until, 18000.0, "NEXT")
-    assert node.abandoned >= 1 and node.tool.id == "NEXT"
+    assert node.worker.abandoned >= 1 and node.tool.id == "NEXT"
     # SLOW may have had its answer from the FRF alone (stage 'first', main's issue 11), never the full one
     assert not any(m.tool_id == "SLOW" and m.stage != "first" for m in probe.depth)
     assert node.set_parameters([Parameter("compute_budget_s", value=60.0)])[0].successful
@@ -145,7 +147,7 @@ def test_recorder_error_is_logged_once_and_large_models_are_recorded_once(rig, t
     for k in range(5):
         assert node.set_parameters([Parameter("kt", value=600e6 + k * 1e6)])[0].successful
         assert spin_until(lambda: probe.lobes and abs(probe.lobes[-1].kt - (600e6 + k * 1e6)) < 1, 60.0)
-    path = node._recorder.stop()
+    path = node.recording.recorder.stop()
     with open(path, "rb") as f:
         records = [dict(r.metadata) for r in make_reader(f).iter_metadata() if r.name == "rotor_dynamics_session"]
     assert len(records) >= 6 and sum("model_yaml_zstd" in r for r in records) == 1

@@ -89,8 +89,8 @@ def _send_speed(node, c, spin_until, rpm):
 
 def _held(node, spin_until) -> bool:
     """Once the worker has nothing else to do (the library precomputed), is a speed still pending?"""
-    assert spin_until(lambda: not node._to_warm and not node.inbox.busy, 120.0)
-    return node.inbox.has("speed")
+    assert spin_until(lambda: not node.worker.to_warm and not node.worker.inbox.busy, 120.0)
+    return node.worker.inbox.has("speed")
 
 
 def _answered(c, rpm, tool="T1"):

@@ -187,7 +187,7 @@ def test_burst_of_speeds_is_coalesced(rig):
     recomputations = node.computations - c0
     assert 1 <= recomputations <= 50, recomputations
     assert len(probe.depth) - d0 == recomputations
-    assert node.inbox.pending() == 0
+    assert node.worker.inbox.pending() == 0
     assert node.speed_messages >= 2  # received; most were overwritten in the inbox
     # The worker publishes /diagnostics after the FRF, so the last status can still be on its way when
     # the node is idle: wait for it rather than read whichever came last.
@@ -397,7 +397,7 @@ def test_speed_change_within_tolerance_reuses_the_last_result(rig):
     assert spin_until(node.idle, 120.0)
     builds = node.pipeline.assembly.stats["spindle_builds"]
     probe.speed.publish(Float64(data=20005.0))  # within the default 10 rpm
-    assert spin_until(lambda: node.reused >= 1 and node.idle(), 10.0)
+    assert spin_until(lambda: node.worker.reused >= 1 and node.idle(), 10.0)
     probe.speed.publish(Float64(data=20050.0))  # beyond it
     answer_for(probe, spin_until, 20050.0)
     assert not any(m.spindle_speed_rpm == 20005.0 for m in probe.depth + probe.frf)

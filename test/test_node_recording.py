@@ -41,7 +41,7 @@ def test_session_recording_services_and_independent_read_back(rig, tmp_path):
         probe.node.destroy_client(client)
         return future.result()
 
-    path = node._recorder.path
+    path = node.recording.recorder.path
     res = call("stop_recording")
     assert res.success and path in res.message
     assert not call("stop_recording").success  # "not recording"
@@ -66,11 +66,11 @@ def test_session_recording_services_and_independent_read_back(rig, tmp_path):
     assert session["model_yaml"] == load_model(DEFAULT_MODEL_PATH).source_text
 
     res = call("start_recording")
-    assert res.success and node._recorder.path != path
+    assert res.success and node.recording.recorder.path != path
     assert not call("start_recording").success  # already recording
     # the record_enabled parameter does the same
     assert node.set_parameters([Parameter("record_enabled", value=False)])[0].successful
-    assert not node._recorder.active
+    assert not node.recording.recorder.active
 
 
 def test_recorder_errors_are_reported_and_the_node_keeps_answering(rig, tmp_path):

@@ -82,7 +82,7 @@ def node_session(ros_domain_id, tmp_path_factory):
     cnc.tool.publish(msgs.ToolChange(tool_id="T2"))
     assert answered("T2", 18000.0)
     assert rig.spin_until(node.idle, 120.0)  # the FRF and lobes after the last answer are recorded too
-    path = node._recorder.path
+    path = node.recording.recorder.path
     rig.close()
     env.undo()
     yield {"path": path, "recs": list(cnc.recs), "context": ctx, "ros_home": ros_home}
@@ -213,7 +213,7 @@ def test_verify_uses_the_configuration_in_force_after_a_parameter_change(ros_dom
         assert spin_until(lambda: recs(16000.0), resend=lambda: cnc.speed.publish(Float64(data=16000.0)))
         rejected = node.set_parameters([Parameter("safety_factor", value=2.0)])[0]
         assert not rejected.successful  # a rejected change records nothing
-        path = node._recorder.path
+        path = node.recording.recorder.path
     finally:
         rig.close()
         rclpy.shutdown(context=ctx)

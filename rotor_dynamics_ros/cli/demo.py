@@ -160,7 +160,7 @@ def run(out: Path, timeout_s: float = 30.0) -> int:
             print(f"wrote {p}")
     finally:
         ex.shutdown()
-        rec = node._recorder
+        rec = node.recording.recorder
         node.close()
         node.destroy_node()
         cnc.destroy_node()

@@ -1,66 +1,83 @@
-"""The node's /diagnostics content (docs/node.md, "Diagnostics"): one DiagnosticArray with a pipeline
-status and a recording status. A mixin of `RotorDynamicsNode` (ros/node.py)."""
+"""The node's /diagnostics content (docs/node.md, "Diagnostics"): a pipeline status and a recording
+status, each made from a small snapshot of the node's state, so that what is reported is read at one
+moment and this module knows nothing of the node."""
 from __future__ import annotations
 
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from dataclasses import dataclass
+
+from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
+
+from .node_recording import RecordingSnapshot
+
+__all__ = ["PipelineSnapshot", "pipeline_status", "recording_status"]
 
 
-class DiagnosticsHost:
-    """Needs from the node: `pipeline`, `state`, `tool`, `last_result`, the counters, `inbox`,
-    `_recorder`, `pub_diag`, `_publish`, `context`, `get_clock`, `get_name`."""
+@dataclass(frozen=True)
+class PipelineSnapshot:
+    """What the pipeline status reports. state: "starting", "computing", "ok", "waiting for
+    spindle_speed" or "error" (then last_error says why); speed_rpm: the speed of the last answer
+    (None before one); last_compute_s: its total time [s] (NaN before one); coalesced: inputs
+    overwritten in the inbox before the worker took them; stats: Assembly.stats; busy: (seconds, what)
+    while the worker runs past compute_budget_s (budget_s), else None; critical_depth_m: of the last
+    answer (None before one)."""
 
-    def diagnostic_status(self) -> list:
-        stats = dict(self.pipeline.assembly.stats)
-        level = DiagnosticStatus.ERROR if self.state == "error" else DiagnosticStatus.OK
-        busy = self.busy_status()  # (seconds, what) past compute_budget_s (guard.py)
-        message = self.state if level == DiagnosticStatus.OK else self.last_error
-        if busy is not None and level == DiagnosticStatus.OK:
-            level = DiagnosticStatus.WARN
-            message = (f"busy for {busy[0]:.0f} s computing ({busy[1]}), over the "
-                       f"{float(self.get_parameter('compute_budget_s').value):g} s budget; newer inputs wait")
-        last = self.last_result
-        values = {
-            "state": self.state, "tool_id": self.tool.id,
-            "spindle_speed_rpm": "" if self._speed is None else f"{self._speed:.6g}",
-            "last_compute_time_s": f"{self.last_compute_s:.6f}", "computations": str(self.computations),
-            "speed_messages": str(self.speed_messages), "reused_within_tolerance": str(self.reused),
-            "coalesced": str(self.inbox.overwritten if hasattr(self, "inbox") else 0),
-            "cache_hits": str(stats.get("cache_hits", 0)), "cache_misses": str(stats.get("cache_misses", 0)),
-            "spindle_builds": str(stats.get("spindle_builds", 0)),
-            "tool_couplings": str(stats.get("tool_couplings", 0)),
-            "boundary_computations": str(self.pipeline.boundary_computations),
-            "boundaries_loaded": str(self.pipeline.boundaries_loaded),
-            "errors": str(self.errors), "last_error": self.last_error,
-            "abandoned": str(self.abandoned), "over_budget": str(self.over_budget),
-            "busy_s": "" if busy is None else f"{busy[0]:.1f}",
-            "critical_depth_m": "" if last is None else f"{last.recommendation.critical_depth_m:.6g}",
-        }
-        main = DiagnosticStatus(level=level, name=f"{self.get_name()}: pipeline", hardware_id="",
-                                message=message,
-                                values=[KeyValue(key=k, value=v) for k, v in values.items()])
-        rec = self._recorder
-        rec_error = str(getattr(rec, "error", "") or "") if rec is not None else ""
-        self._log_recorder_error(rec_error)  # node_recording.py: the log hears of it too
-        rec_values = {"active": str(bool(rec is not None and rec.active)),
-                      "path": str(getattr(rec, "path", "") or "") if rec is not None else "",
-                      "messages_written": str(getattr(rec, "messages_written", 0)) if rec is not None else "0",
-                      "messages_dropped": str(getattr(rec, "messages_dropped", 0)) if rec is not None else "0",
-                      "files_removed": str(getattr(rec, "files_removed", 0)) if rec is not None else "0",
-                      "error": rec_error}
-        recording = DiagnosticStatus(
-            level=DiagnosticStatus.ERROR if rec_error else DiagnosticStatus.OK,
-            name=f"{self.get_name()}: recording", hardware_id="",
-            message=rec_error or ("recording" if rec is not None and rec.active else "not recording"),
-            values=[KeyValue(key=k, value=v) for k, v in rec_values.items()])
-        return [main, recording]
+    node_name: str
+    state: str
+    last_error: str
+    tool_id: str
+    speed_rpm: float | None
+    last_compute_s: float
+    computations: int
+    speed_messages: int
+    reused: int
+    coalesced: int
+    stats: dict
+    boundary_computations: int
+    boundaries_loaded: int
+    errors: int
+    abandoned: int
+    over_budget: int
+    busy: tuple | None
+    budget_s: float
+    critical_depth_m: float | None
 
-    def publish_diagnostics(self) -> None:
-        if not self.context.ok():
-            return
-        msg = DiagnosticArray()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.status = self.diagnostic_status()
-        try:
-            self._publish(self.pub_diag, msg)
-        except Exception:  # shutting down
-            pass
+
+def pipeline_status(s: PipelineSnapshot) -> DiagnosticStatus:
+    """OK with the state as message; ERROR with the last error; WARN while busy past the budget."""
+    level = DiagnosticStatus.ERROR if s.state == "error" else DiagnosticStatus.OK
+    message = s.state if level == DiagnosticStatus.OK else s.last_error
+    if s.busy is not None and level == DiagnosticStatus.OK:
+        level = DiagnosticStatus.WARN
+        message = (f"busy for {s.busy[0]:.0f} s computing ({s.busy[1]}), over the "
+                   f"{s.budget_s:g} s budget; newer inputs wait")
+    stats = s.stats
+    values = {
+        "state": s.state, "tool_id": s.tool_id,
+        "spindle_speed_rpm": "" if s.speed_rpm is None else f"{s.speed_rpm:.6g}",
+        "last_compute_time_s": f"{s.last_compute_s:.6f}", "computations": str(s.computations),
+        "speed_messages": str(s.speed_messages), "reused_within_tolerance": str(s.reused),
+        "coalesced": str(s.coalesced),
+        "cache_hits": str(stats.get("cache_hits", 0)), "cache_misses": str(stats.get("cache_misses", 0)),
+        "spindle_builds": str(stats.get("spindle_builds", 0)),
+        "tool_couplings": str(stats.get("tool_couplings", 0)),
+        "boundary_computations": str(s.boundary_computations),
+        "boundaries_loaded": str(s.boundaries_loaded),
+        "errors": str(s.errors), "last_error": s.last_error,
+        "abandoned": str(s.abandoned), "over_budget": str(s.over_budget),
+        "busy_s": "" if s.busy is None else f"{s.busy[0]:.1f}",
+        "critical_depth_m": "" if s.critical_depth_m is None else f"{s.critical_depth_m:.6g}",
+    }
+    return DiagnosticStatus(level=level, name=f"{s.node_name}: pipeline", hardware_id="", message=message,
+                            values=[KeyValue(key=k, value=v) for k, v in values.items()])
+
+
+def recording_status(node_name: str, r: RecordingSnapshot) -> DiagnosticStatus:
+    """OK "recording" or "not recording"; ERROR with the recorder's error."""
+    values = {"active": str(r.active), "path": r.path, "messages_written": str(r.messages_written),
+              "messages_dropped": str(r.messages_dropped), "files_removed": str(r.files_removed),
+              "error": r.error}
+    return DiagnosticStatus(
+        level=DiagnosticStatus.ERROR if r.error else DiagnosticStatus.OK,
+        name=f"{node_name}: recording", hardware_id="",
+        message=r.error or ("recording" if r.active else "not recording"),
+        values=[KeyValue(key=k, value=v) for k, v in values.items()])

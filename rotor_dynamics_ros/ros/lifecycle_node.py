@@ -9,7 +9,7 @@
   keeps precomputing the other library tools while inactive. Inputs are taken (and recorded) from
   now on, latest-wins, but not acted on. The precomputation runs on the executor thread, inside the
   ~/change_state callback, so it polls a stop check between FRFs (the plain node's computations poll
-  the same, `_should_abandon`, through Pipeline.should_stop): SIGINT/SIGTERM (`interrupt()`, called by
+  the worker's, `Worker.should_abandon`, through Pipeline.should_stop): SIGINT/SIGTERM (`interrupt()`, called by
   the executable's signal handler) or a cleanup or shutdown request that arrives meanwhile ends it
   within an FRF; configure then answers success=false and the node stays unconfigured;
 - activate: start publishing: the pending inputs are computed and the present state (lobes, and the
@@ -48,14 +48,12 @@ class RotorDynamicsLifecycleNode(RotorDynamicsNode, LifecycleNode):
     def __init__(self, node_name: str = "rotor_dynamics_node", **kwargs):
         self._active = False
         self._lifecycle = "unconfigured"
-        self._recorder = None
         self._created = None  # the entities configure created: (publishers, subscriptions, services, timers)
         self._interrupted = False  # SIGINT/SIGTERM came (interrupt()): a configure in progress ends
         self._ending = []  # (request, header, kind) of cleanup/shutdown requests taken during a configure
         # MRO: RotorDynamicsNode.__init__ -> LifecycleNode.__init__ (Node + the lifecycle services); the
-        # node's own __init__ would also configure and start, which here the transitions do.
-        LifecycleNode.__init__(self, node_name, **kwargs)
-        self._declare_parameters()
+        # parameters are declared, and configuring and starting is left to the transitions.
+        super().__init__(node_name, configure=False, **kwargs)
         if hasattr(self, "_service_change_state"):  # (absent with enable_communication_interface=False)
             self._service_change_state.callback = _refusing_invalid(self._service_change_state.callback)
 
@@ -65,7 +63,10 @@ class RotorDynamicsLifecycleNode(RotorDynamicsNode, LifecycleNode):
         at its next check, and so does the worker's computation. Takes no lock (the handler may run
         while this thread holds one)."""
         self._interrupted = True
-        self._closing = True  # what close() sets: Pipeline.should_stop (_should_abandon) sees it
+        self._closing = True  # what close() sets: nothing is published after it
+        worker = self.worker
+        if worker is not None:
+            worker.stop()  # its computation stops at its next check (Pipeline.should_stop)
 
     def _configure_stopped(self) -> bool:
         """The precomputation's stop check: interrupted, closing, or a cleanup/shutdown request waits."""
@@ -104,15 +105,16 @@ class RotorDynamicsLifecycleNode(RotorDynamicsNode, LifecycleNode):
             self._active = True
             self._published_lobes_key = None  # publish the lobes again, whatever was dropped while inactive
         # Force one computation so the present state goes out, unless a newer tool or setting waits.
-        if not (self.inbox.has("tool") or self.inbox.has("config")):
-            self.inbox.put("tool", self.tool)
-        self.inbox.resume()
+        inbox = self.worker.inbox
+        if not (inbox.has("tool") or inbox.has("config")):
+            self.worker.put("tool", self.tool)
+        inbox.resume()
         self._lifecycle = "active"
         self.publish_diagnostics()
         return TransitionCallbackReturn.SUCCESS
 
     def on_deactivate(self, state) -> TransitionCallbackReturn:
-        self.inbox.pause()  # the worker finishes what it holds; its outputs are dropped below
+        self.worker.inbox.pause()  # the worker finishes what it holds; its outputs are dropped below
         with self._lock:
             self._active = False
         self._lifecycle = "inactive"
@@ -225,9 +227,7 @@ class RotorDynamicsLifecycleNode(RotorDynamicsNode, LifecycleNode):
                 remove(callback)
             except ValueError:  # configure failed before registering it
                 pass
-        for name in ("pipeline", "model", "last_result", "inbox"):
-            if hasattr(self, name):
-                delattr(self, name)
+        self.worker = self.recording = None  # the pipeline with its caches, the configuration, the recorder
         self._lifecycle = "unconfigured"
 
 

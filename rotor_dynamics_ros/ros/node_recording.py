@@ -1,25 +1,58 @@
-"""Session recording hosted by the node: every received and published message as raw CDR with
-its receive/publish time, the session configuration at the start and again whenever a parameter change
-takes effect, ~/start_recording and ~/stop_recording, and recorder errors on /diagnostics. A mixin of
-`RotorDynamicsNode` (ros/node.py)."""
+"""The node's session recording (docs/recording.md): every received and published message as raw CDR
+with its receive/publish time, the session configuration at the start and again whenever a parameter
+change takes effect, the ~/start_recording and ~/stop_recording services, and recorder errors on
+/diagnostics and, once when they appear, in the log. `NodeRecording` owns the SessionRecorder
+(recording/writer.py); the node gives it its channels and what it needs to know."""
 from __future__ import annotations
 
-import json
-import os
 import time
-
-from rotor_dynamics_ros import __version__
+from dataclasses import dataclass
+from typing import Callable
 
 from ..numerics.limits import cap_text
 
+__all__ = ["NodeRecording", "RecordingSnapshot"]
 
-class RecordingHost:
-    """Needs from the node: `_recorder`, `_channels` [(topic, type, qos)], `model`, `model_file`,
-    `get_parameter`, `get_name`, `get_logger`, `_report_error`, `parameters_dict`, `last_error`."""
 
-    # ------------------------------------------------------------------------------ recording
-    def _record(self, topic: str, data: bytes, info, log_time_ns: int | None = None) -> None:
-        rec = self._recorder
+@dataclass(frozen=True)
+class RecordingSnapshot:
+    """The recording status /diagnostics reports (ros/diagnostics.py)."""
+
+    active: bool = False
+    path: str = ""
+    messages_written: int = 0
+    messages_dropped: int = 0
+    files_removed: int = 0
+    error: str = ""
+
+
+class NodeRecording:
+    """The recorder of one configured node.
+
+    channels: [(topic, type name, QoS profile)] of every topic recorded; parameter(name): the node's
+    parameter value; node_name; logger: the node's; report_error(text): the node's (counted, on
+    /diagnostics); session_config(model=None, model_file=None, settings=None) -> dict: the
+    `rotor_dynamics_session` metadata of the configuration in force (or of the given one);
+    last_error(): the node's last error text (the start service's answer quotes it).
+    `recorder`: the SessionRecorder, None while there is none (recording off, or it failed to open).
+    """
+
+    def __init__(self, channels, *, parameter: Callable, node_name: str, logger, report_error: Callable,
+                 session_config: Callable, last_error: Callable[[], str]):
+        self.recorder = None
+        self._channels = tuple(channels)
+        self._parameter = parameter
+        self._node_name = node_name
+        self._logger = logger
+        self._report_error = report_error
+        self._session_config = session_config
+        self._last_error = last_error
+        self._logged_error = ""  # the recorder error last logged (log_error)
+
+    def record(self, topic: str, data: bytes, info, log_time_ns: int | None = None) -> None:
+        """Write one message: info is the subscription's message info (its receive and source times),
+        or None for a published one (log_time_ns, default now)."""
+        rec = self.recorder
         if rec is None:
             return
         # write() even when inactive: it returns False cheaply, and counts messages_dropped while
@@ -31,101 +64,80 @@ class RecordingHost:
         try:
             rec.write(topic, bytes(data), log_time_ns or time.time_ns(), publish_ns)
         except Exception as exc:  # the recorder reports disk errors through .error as well
-            self.get_logger().error(f"recording: {exc}", throttle_duration_sec=5.0)
+            self._logger.error(f"recording: {exc}", throttle_duration_sec=5.0)
 
-    def session_config(self, model=None, model_file=None, settings=None) -> dict:
-        """The `rotor_dynamics_session` metadata: model YAML and file, parameters (JSON), package version.
-        model/model_file/settings: the ones in force (default: the node's), because a change is recorded
-        when it takes effect, which may be before or after the parameter values themselves change."""
-        model = self.model if model is None else model
-        model_file = self.model_file if model_file is None else model_file
-        settings = self.pipeline.settings if settings is None else settings
-        params = self.parameters_dict()
-        params.update(settings.as_dict())
-        params["model_file"] = model_file
-        return {"model_yaml": model.source_text, "model_file": os.path.abspath(model_file),
-                "parameters": json.dumps(params, sort_keys=True, default=str), "package_version": __version__}
-
-    def _record_config(self, log_time_ns: int, model=None, model_file=None, settings=None) -> None:
+    def record_config(self, log_time_ns: int, model=None, model_file=None, settings=None) -> None:
         """Record the configuration in force from `log_time_ns` on (replay --mode verify uses it for the
-        outputs logged after it)."""
-        rec = self._recorder
+        outputs logged after it); model/model_file/settings: that configuration (default: the node's)."""
+        rec = self.recorder
         if rec is None:
             return
         try:
-            rec.record_config(self.session_config(model, model_file, settings), log_time_ns)
+            rec.record_config(self._session_config(model, model_file, settings), log_time_ns)
         except Exception as exc:
-            self.get_logger().error(f"recording: configuration not recorded: {exc}")
+            self._logger.error(f"recording: configuration not recorded: {exc}")
 
-    def _open_recorder(self, start: bool) -> None:
+    def open(self, start: bool) -> None:
+        """A new SessionRecorder with the parameters' directory and caps, started if `start`; a failure is
+        reported and leaves none."""
         from ..recording.writer import SessionRecorder
 
         try:
-            rec = SessionRecorder(self.get_parameter("record_directory").value, self.get_name(),
-                                  max_file_mb=float(self.get_parameter("record_max_file_mb").value),
-                                  total_max_mb=float(self.get_parameter("record_total_max_mb").value),
-                                  config=self.session_config())
+            rec = SessionRecorder(self._parameter("record_directory"), self._node_name,
+                                  max_file_mb=float(self._parameter("record_max_file_mb")),
+                                  total_max_mb=float(self._parameter("record_total_max_mb")),
+                                  config=self._session_config())
             for topic, type_name, qos in self._channels:
                 rec.add_channel(topic, type_name, qos)
             if start:
                 rec.start()
         except Exception as exc:
-            self._recorder = None
+            self.recorder = None
             self._report_error(f"recording: cannot start: {exc}")
             return
-        self._recorder = rec
+        self.recorder = rec
 
-    _logged_recorder_error = ""
-
-    def _log_recorder_error(self, error: str) -> None:
-        """Log a recorder error once when it appears (and once when it clears): /diagnostics alone was
-        easy to miss."""
-        if error == self._logged_recorder_error:
-            return
-        self._logged_recorder_error = error
-        if error:
-            self.get_logger().error(cap_text(f"recording: {error}"))
-        else:
-            self.get_logger().info("recording: the error cleared, recording again")
-
-    def _close_recorder(self) -> None:
-        rec, self._recorder = self._recorder, None
+    def close(self) -> None:
+        rec, self.recorder = self.recorder, None
         if rec is not None:
             try:
                 rec.close()
             except Exception as exc:
-                self.get_logger().error(f"recording: close failed: {exc}")
+                self._logger.error(f"recording: close failed: {exc}")
 
-    def _apply_record_change(self, changes) -> None:
-        if {"record_directory", "record_max_file_mb", "record_total_max_mb"} & set(changes):
-            self._close_recorder()
-        enabled = self.get_parameter("record_enabled").value
-        if enabled and self._recorder is None:
-            self._open_recorder(start=True)
-        elif enabled and not self._recorder.active:
-            self._recorder.start()
-        elif not enabled and self._recorder is not None and self._recorder.active:
-            self._recorder.stop()
+    def apply_change(self, names) -> None:
+        """Put changed recording parameters (`names`) in force: a new directory or cap opens a new file."""
+        if {"record_directory", "record_max_file_mb", "record_total_max_mb"} & set(names):
+            self.close()
+        enabled = self._parameter("record_enabled")
+        if enabled and self.recorder is None:
+            self.open(start=True)
+        elif enabled and not self.recorder.active:
+            self.recorder.start()
+        elif not enabled and self.recorder is not None and self.recorder.active:
+            self.recorder.stop()
 
-    def _srv_start_recording(self, request, response):
-        rec = self._recorder
+    def start_service(self, request, response):
+        """~/start_recording (std_srvs/Trigger)."""
+        rec = self.recorder
         if rec is not None and rec.active:
             response.success, response.message = False, f"already recording to {rec.path}"
             return response
         if rec is None:
-            self._open_recorder(start=True)
+            self.open(start=True)
         else:
             try:
                 rec.start()
             except Exception as exc:
                 self._report_error(f"recording: cannot start: {exc}")
-        rec = self._recorder
+        rec = self.recorder
         response.success = bool(rec is not None and rec.active)
-        response.message = f"recording to {rec.path}" if response.success else f"not recording: {self.last_error}"
+        response.message = f"recording to {rec.path}" if response.success else f"not recording: {self._last_error()}"
         return response
 
-    def _srv_stop_recording(self, request, response):
-        rec = self._recorder
+    def stop_service(self, request, response):
+        """~/stop_recording (std_srvs/Trigger)."""
+        rec = self.recorder
         if rec is None or not rec.active:
             response.success, response.message = False, "not recording"
             return response
@@ -134,3 +146,22 @@ class RecordingHost:
         response.success, response.message = True, f"stopped; wrote {path}"
         return response
 
+    def snapshot(self) -> RecordingSnapshot:
+        """The status now; a recorder error is also logged, once when it appears and once when it clears
+        (/diagnostics alone was easy to miss)."""
+        rec = self.recorder
+        if rec is None:
+            snap = RecordingSnapshot()
+        else:
+            snap = RecordingSnapshot(active=bool(rec.active), path=str(getattr(rec, "path", "") or ""),
+                                     messages_written=getattr(rec, "messages_written", 0),
+                                     messages_dropped=getattr(rec, "messages_dropped", 0),
+                                     files_removed=getattr(rec, "files_removed", 0),
+                                     error=str(getattr(rec, "error", "") or ""))
+        if snap.error != self._logged_error:
+            self._logged_error = snap.error
+            if snap.error:
+                self._logger.error(cap_text(f"recording: {snap.error}"))
+            else:
+                self._logger.info("recording: the error cleared, recording again")
+        return snap
