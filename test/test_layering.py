@@ -4,8 +4,10 @@
 - The core is ROS-free: importing any core module (each in a fresh interpreter, so one module's imports
   cannot hide another's) loads neither rclpy nor rotor_dynamics_msgs. So are the protocol modules of
   the bridges/ adapter (every module there but ros_bridge.py).
-- Imports go one way: core ← adapters ← entry points, and inside the core and the adapters a subpackage
-  imports only the ones design.md lists before it.
+- Imports go one way: core ← adapters ← entry points; inside the core and inside the adapters along the
+  import graph design.md draws (lines `a ← b ← c`, "c imports b imports a"): a subpackage imports only
+  what the graph puts below it, directly or through others. The drawn graph names every subpackage of
+  its layer, has no loop, and each of its edges is an import that exists (so it stays the real map).
 - There are no import loops, between subpackages or between modules, lazy imports included.
 - `import rotor_dynamics_ros` loads neither rclpy, matplotlib nor scipy.
 """
@@ -35,9 +37,42 @@ def _layer(title: str) -> tuple[str, ...]:
     return tuple(dict.fromkeys(re.findall(r"`(\w+)(?:/|\.py)`", DESIGN[start:end])))
 
 
+def _drawn(title: str) -> dict[str, set[str]]:
+    """The import graph drawn in design.md's bullet **title**: its lines `a ← b, c ← d` (indented, names
+    without the trailing `/` or `.py`), as {importer: {what it imports directly}}."""
+    start = DESIGN.index(f"- **{title}**")
+    end = DESIGN.find("\n- ", start + 1)
+    graph: dict[str, set[str]] = {}
+    for line in DESIGN[start:end].splitlines():
+        if "←" not in line or "`" in line:  # prose may use the arrow too: graph lines have no backticks
+            continue
+        parts = [[n.strip() for n in p.split(",")] for p in line.strip().split("←")]
+        for below, above in zip(parts, parts[1:]):
+            for name in below + above:
+                graph.setdefault(name, set())
+            for a in above:
+                graph[a].update(below)
+    return graph
+
+
+def _reach(graph: dict[str, set[str]]) -> dict[str, set[str]]:
+    """What each node of `graph` reaches (its transitive imports, itself excluded)."""
+    out = {}
+    for start in graph:
+        seen, todo = set(), list(graph[start])
+        while todo:
+            n = todo.pop()
+            if n not in seen:
+                seen.add(n)
+                todo.extend(graph.get(n, ()))
+        out[start] = seen
+    return out
+
+
 CORE = _layer("Core")
 ADAPTERS = _layer("Adapters")
 ENTRY = _layer("Entry points")
+DRAWN = {"core": _drawn("Core"), "adapter": _drawn("Adapters")}
 LAYER_OF = {**{s: 0 for s in CORE}, **{s: 1 for s in ADAPTERS}, **{s: 2 for s in ENTRY}}
 FORBIDDEN = ("rclpy", "rotor_dynamics_msgs")
 
@@ -146,16 +181,44 @@ def _edges():
                 yield mod, t, a, b
 
 
-def test_imports_go_one_way():
+LAYER_NAMES = ("core", "adapter", "entry point")
+
+
+def _wrong_imports(edges, drawn) -> list:
+    """The imports among `edges` ((module, target, its subpackage, target's subpackage)) that design.md
+    does not allow: up a layer, or inside the core or the adapters along no path of `drawn`."""
+    reach = {layer: _reach(g) for layer, g in drawn.items()}
     wrong = []
-    for mod, t, a, b in _edges():
+    for mod, t, a, b in edges:
         if LAYER_OF[b] > LAYER_OF[a]:
-            wrong.append(f"{mod} ({['core', 'adapter', 'entry point'][LAYER_OF[a]]}) imports {t}")
-        elif LAYER_OF[a] == LAYER_OF[b] < 2:
-            order = (CORE, ADAPTERS)[LAYER_OF[a]]
-            if order.index(b) > order.index(a):
-                wrong.append(f"{mod} imports {t}, but design.md lists {b}/ after {a}/")
-    assert wrong == []
+            wrong.append(f"{mod} ({LAYER_NAMES[LAYER_OF[a]]}) imports {t}")
+        elif LAYER_OF[a] == LAYER_OF[b] < 2 and b not in reach[LAYER_NAMES[LAYER_OF[a]]].get(a, ()):
+            wrong.append(f"{mod} imports {t}, but design.md's graph has no path from {a} down to {b}")
+    return wrong
+
+
+def test_imports_go_one_way_and_along_the_drawn_graph():
+    assert _wrong_imports(list(_edges()), DRAWN) == []
+
+
+def test_the_checker_sees_imports_against_the_graph():
+    # Positive control: the FEM reference importing the assembly it checks, the stability branch
+    # importing the model, the core importing an adapter; an allowed transitive import passes.
+    fake = [("fem.nelson", "assembly", "fem", "assembly"), ("stability.zoa", "model.parts", "stability", "model"),
+            ("pipeline.pipeline", "ros.node", "pipeline", "ros"), ("pipeline.pipeline", "beam", "pipeline", "beam")]
+    wrong = _wrong_imports(fake, DRAWN)
+    assert len(wrong) == 3 and all(w.startswith(("fem.nelson", "stability.zoa", "pipeline.pipeline (core)"))
+                                   for w in wrong), wrong
+
+
+@pytest.mark.parametrize("layer, names", [("core", CORE), ("adapter", ADAPTERS)])
+def test_the_drawn_graph_is_the_real_one(layer, names):
+    graph = DRAWN[layer]
+    assert set(graph) == set(names), "design.md's graph and its list of subpackages differ"
+    assert _cycles(graph) == [], "design.md draws an import loop"
+    real = {(a, b) for _, _, a, b in _edges()}
+    unused = sorted(f"{a} ← {b}" for b, below in graph.items() for a in below if (b, a) not in real)
+    assert unused == [], "design.md draws imports that no module makes"
 
 
 def test_no_import_loops_between_modules():
