@@ -9,9 +9,9 @@
   keeps precomputing the other library tools while inactive. Inputs are taken (and recorded) from
   now on, latest-wins, but not acted on. The precomputation runs on the executor thread, inside the
   ~/change_state callback, so it polls a stop check between FRFs (the plain node's computations poll
-  the worker's, `Worker.should_abandon`, through Pipeline.should_stop): SIGINT/SIGTERM (`interrupt()`, called by
-  the executable's signal handler) or a cleanup or shutdown request that arrives meanwhile ends it
-  within an FRF; configure then answers success=false and the node stays unconfigured;
+  the worker's, `Worker.should_abandon`, through Pipeline.should_stop): SIGINT/SIGTERM (`interrupt()`,
+  called by the executable's signal handler) or a cleanup or shutdown request that arrives meanwhile
+  ends it within an FRF; configure then answers success=false and the node stays unconfigured;
 - activate: start publishing: the pending inputs are computed and the present state (lobes, and the
   recommendation and FRF once a speed is known) is published;
 - deactivate: stop publishing; the caches (spindle receptances, boundaries) are kept;
