@@ -17,8 +17,8 @@ import numpy as np
 
 from ..stability import zoa as st
 from ..stability import refine_for_lobes, resolution_notes
+from ..numerics.vocabulary import FRF_METHODS
 
-FRF_METHODS = ("analytical", "exact", "fem")
 FRF_HELP = ("a measured FRF: UFF 58 (.uff/.unv), CSV, npz, or CutPro .frf; FILE:ENTRY (xx, yy, xy, yx) takes "
             "that entry alone (a CutPro file needs it: --frf FRFX.frf:xx --frf FRFY.frf:yy); repeat for the "
             "files of one FRF")
