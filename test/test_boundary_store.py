@@ -191,7 +191,7 @@ def test_a_boundary_yields_inside_an_frf_not_only_between_them():
     with pytest.raises(BoundaryInterrupted):
         p.boundary("T2", should_stop=stop_on_the_40th_poll)
     assert any("_family_rows" in frames for frames in seen_from)  # inside an FRF
-    assert p.assembly.interrupt is None and p.refine_assembly.interrupt is None  # cleared again
+    assert p.assembly._poll is None and p.refine_assembly._poll is None  # cleared again (Assembly.polling)
     ref = Pipeline(MODEL, Settings(**FAST)).boundary("T2")
     np.testing.assert_array_equal(p.boundary("T2").depth_limit_m, ref.depth_limit_m)
 
