@@ -100,9 +100,9 @@ def test_a_boundary_that_yields_caches_nothing_and_then_completes(tmp_path):
         return len(calls) >= 3
 
     with pytest.raises(BoundaryInterrupted):
-        p.boundary("T1", should_stop=stop_on_the_third_poll)
+        p.boundary("T1", should_yield=stop_on_the_third_poll)
     assert not p.has_boundary("T1") and not list(tmp_path.glob("*.npz")) and p.boundary_computations == 0
-    b = p.boundary("T1", should_stop=lambda: False)
+    b = p.boundary("T1", should_yield=lambda: False)
     ref = Pipeline(MODEL, Settings(**FAST)).boundary("T1")
     np.testing.assert_array_equal(b.depth_limit_m, ref.depth_limit_m)
     assert p.has_boundary("T1") and p.boundary_computations == 1
@@ -173,7 +173,7 @@ def test_a_foreign_or_oversized_file_in_the_store_is_ignored(tmp_path):
 
 
 def test_a_boundary_yields_inside_an_frf_not_only_between_them():
-    """The assemblies poll should_stop before each segment's rows while a boundary runs: a stop
+    """The assemblies poll should_yield before each segment's rows while a boundary runs: a stop
     raised on the 40th poll comes from inside the first node's FRF (its chains have ~20 segments)
     and leaves no partial cache behind: the boundary computed afterwards equals a fresh one."""
     p = Pipeline(MODEL, Settings(**FAST))
@@ -189,9 +189,12 @@ def test_a_boundary_yields_inside_an_frf_not_only_between_them():
         return False
 
     with pytest.raises(BoundaryInterrupted):
-        p.boundary("T2", should_stop=stop_on_the_40th_poll)
+        p.boundary("T2", should_yield=stop_on_the_40th_poll)
     assert any("_family_rows" in frames for frames in seen_from)  # inside an FRF
-    assert p.assembly.interrupt is None and p.refine_assembly.interrupt is None  # cleared again
+    n = len(polls)  # the polling ended with the boundary: FRFs computed afterwards never call it
+    p.frf("T2", 12345.0)
+    p.refine_assembly.tool_tip_frf(p.resolve_tool("T2"), 12345.0, np.array([101.0, 202.0]))
+    assert len(polls) == n
     ref = Pipeline(MODEL, Settings(**FAST)).boundary("T2")
     np.testing.assert_array_equal(p.boundary("T2").depth_limit_m, ref.depth_limit_m)
 

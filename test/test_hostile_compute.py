@@ -160,16 +160,16 @@ def test_spindle_cache_is_bounded_in_bytes():
 
 
 def test_an_abandoned_boundary_leaves_valid_caches():
-    """Cancelled between FRFs (Pipeline.should_stop) leaves nothing half-done: the boundary computed
+    """Cancelled between FRFs (Pipeline.should_abandon) leaves nothing half-done: the boundary computed
     afterwards by the same pipeline equals that of a fresh pipeline, bit for bit."""
     model = load_model()
     pipeline = Pipeline(model, Settings(**FAST))
     calls = []
-    pipeline.should_stop = lambda: len(calls) > 3 or calls.append(1)
+    pipeline.should_abandon = lambda: len(calls) > 3 or calls.append(1)
     with pytest.raises(Cancelled):
         pipeline.boundary("T1")
     assert pipeline.boundary_computations == 0 and not pipeline.is_cached("T1")
-    pipeline.should_stop = None
+    pipeline.should_abandon = None
     got = pipeline.boundary("T1")
     fresh = Pipeline(model, Settings(**FAST)).boundary("T1")
     np.testing.assert_array_equal(got.depth_limit_m, fresh.depth_limit_m)

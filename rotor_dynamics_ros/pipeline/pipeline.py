@@ -50,7 +50,7 @@ SD_ARRAYS = ("speed_rpm", "depth_limit_m", "chatter_frequency_hz", "multiplier",
 
 
 class BoundaryInterrupted(Exception):
-    """`Pipeline.boundary` stopped because its should_stop() said so; nothing was cached (the FRFs it
+    """`Pipeline.boundary` stopped because its should_yield() said so; nothing was cached (the FRFs it
     computed stay in the Assembly's caches, so a second attempt is cheaper)."""
 
 
@@ -84,6 +84,16 @@ class Pipeline(Answers):
 
     `compute(speed_rpm, tool)` is deterministic for a given (model, settings, speed, tool): the caches
     only change how long it takes, never the numbers.
+
+    Two ways a computation stops early, named apart:
+    - `should_yield` (an argument of compute, answering, boundary, sd_boundary, prepare_speed and
+      lobe_frf): a callable polled before each FRF, each lobe refinement and, while a boundary runs,
+      each segment of every FRF; when it returns true the work *yields*: BoundaryInterrupted is
+      raised, nothing half-done is cached, and the caller (the node) answers the new input and takes
+      the boundary up again later.
+    - `should_abandon` (an attribute, set by the node; None: never): polled at the same places; when
+      it returns true the work is *abandoned*: Cancelled (pipeline/work.py) is raised because a newer
+      input made it useless.
     """
 
     def __init__(self, model, settings: Settings | None = None, *, assembly: Assembly | None = None,
@@ -111,16 +121,11 @@ class Pipeline(Answers):
         self._result_cache_size = 8
         self.sd = SdStage(self.settings, self.frf, boundary_cache_size)
         self.sd_failures: dict = {}  # (tool, cutting) -> why its SD boundary could not be computed
-        # should_stop(): set by the node; checked before each FRF of a boundary and of the lobe
-        # refinement, and inside them before each segment while a boundary runs (_interruptible),
-        # it abandons the computation (Cancelled) once a newer input made it useless.
-        # (The should_stop argument of boundary/compute is the other, gentler stop: it only yields,
-        # BoundaryInterrupted, and the node takes the boundary up again.)
-        self.should_stop = None
+        self.should_abandon = None  # set by the node (see the class docstring: the two stops)
         self._prepared_speed = None  # the speed whose holder ends prepare_speed cached last
 
-    def _check_stop(self) -> None:
-        if self.should_stop is not None and self.should_stop():
+    def _check_abandoned(self) -> None:
+        if self.should_abandon is not None and self.should_abandon():
             raise Cancelled("abandoned for a newer input")
 
     @staticmethod
@@ -156,7 +161,7 @@ class Pipeline(Answers):
         return self.assembly.tool_tip_frf(self.resolve_tool(tool), float(speed_rpm), self._frequency_hz,
                                           method=self.settings.method)
 
-    def lobe_frf(self, tool, speed_rpm: float, cutting, frf=None, should_stop=None):
+    def lobe_frf(self, tool, speed_rpm: float, cutting, frf=None, should_yield=None):
         """(frequency_hz (m,), H (m, 2, 2)) for the lobes of `tool` at `speed_rpm`: the published grid
         (its FRF `frf` if given, else from the cached `frf`) with the intervals where a lobe jumps by more
         than settings.lobe_tol bisected (frequency_grid.refine_for_lobes; the added frequencies only are
@@ -172,9 +177,9 @@ class Pipeline(Answers):
             if first[0]:  # refine_for_lobes asks for the base grid first: it is already computed
                 first[0] = False
                 return base.H
-            if should_stop is not None and should_stop():
+            if should_yield is not None and should_yield():
                 raise BoundaryInterrupted(f"lobes of tool {tool.id!r} at {speed_rpm:g} rpm interrupted")
-            self._check_stop()
+            self._check_abandoned()
             return self.refine_assembly.tool_tip_frf(tool, float(speed_rpm), f, method=s.method).H
 
         f, H, _ = refine_for_lobes(at, base.frequency_hz, cutting, tol=float(s.lobe_tol))
@@ -242,9 +247,9 @@ class Pipeline(Answers):
             return None
         return self.recommendation_in_range(float(speed_rpm), chosen.zoa if boundary is None else boundary, tool, chosen)
 
-    def boundary(self, tool, cutting=None, should_stop=None) -> stability.Boundary:
+    def boundary(self, tool, cutting=None, should_yield=None) -> stability.Boundary:
         """Speed-dependent stability boundary for `tool` on settings.boundary_speed_rpm (cached, and
-        read from / written to the store if there is one). should_stop(): polled before each segment of the
+        read from / written to the store if there is one). should_yield(): polled before each segment of the
         FRFs it computes; when true, BoundaryInterrupted is raised (the node yields to a new input).
 
         FRFs at the settings.frf_speeds_rpm nodes, on the published frequency grid refined for the
@@ -268,8 +273,8 @@ class Pipeline(Answers):
             boundary, self.boundary_frf_speeds[key] = stored
             self.boundaries_loaded += 1
         else:
-            boundary = self._interruptible(should_stop, f"boundary of tool {tool.id!r}",
-                                           lambda: self._speed_dependent_boundary(tool, cutting, should_stop))
+            boundary = self._interruptible(should_yield, f"boundary of tool {tool.id!r}",
+                                           lambda: self._speed_dependent_boundary(tool, cutting, should_yield))
             self.boundary_computations += 1
             if skey is not None:
                 self.store.save(skey, boundary, self.boundary_frf_speeds[key])
@@ -283,7 +288,7 @@ class Pipeline(Answers):
             self._bands.pop(old, None)
         return boundary
 
-    def answering(self, tool, cutting=None, should_stop=None):
+    def answering(self, tool, cutting=None, should_yield=None):
         """(ZOA boundary, ChosenBoundary or None, problem): the boundaries that answer for `tool`. Where
         the stability method wants the delay equation for its cut, the SD one (`sd_boundary`, with the
         zero-order boundary of its own fits beside it, returned first), or None with the reason it could
@@ -293,19 +298,19 @@ class Pipeline(Answers):
         tool = self.resolve_tool(tool)
         cutting = self.cutting_conditions(tool) if cutting is None else cutting
         if not self.sd.wanted(cutting):
-            return self.boundary(tool, cutting, should_stop), None, ""
-        zoa = self.boundary(tool, cutting, should_stop) if self.parameter_band is not None else None
+            return self.boundary(tool, cutting, should_yield), None, ""
+        zoa = self.boundary(tool, cutting, should_yield) if self.parameter_band is not None else None
         failed = self.sd_failures.get((tool, cutting))
         if failed is None:
             try:
-                chosen = self.sd_boundary(tool, cutting, should_stop)
+                chosen = self.sd_boundary(tool, cutting, should_yield)
                 return (chosen.zoa if zoa is None else zoa), chosen, ""
             except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
                 failed = self.sd_failures[(tool, cutting)] = (
                     f"semi-discretization of tool {tool.id!r}: {type(exc).__name__}: {exc}")
-        return (self.boundary(tool, cutting, should_stop) if zoa is None else zoa), None, failed
+        return (self.boundary(tool, cutting, should_yield) if zoa is None else zoa), None, failed
 
-    def sd_boundary(self, tool, cutting, should_stop=None):
+    def sd_boundary(self, tool, cutting, should_yield=None):
         """The SD ChosenBoundary of `tool` (SdStage.boundary), read from / written to the store."""
         chosen = self.sd.cached(tool, cutting)
         if chosen is not None:
@@ -324,11 +329,11 @@ class Pipeline(Answers):
             return chosen
 
         def poll():
-            if should_stop is not None and should_stop():
+            if should_yield is not None and should_yield():
                 raise BoundaryInterrupted(f"SD boundary of tool {tool.id!r} interrupted")
-            self._check_stop()
+            self._check_abandoned()
 
-        chosen = self._interruptible(should_stop, f"SD boundary of tool {tool.id!r}",
+        chosen = self._interruptible(should_yield, f"SD boundary of tool {tool.id!r}",
                                      lambda: self.sd.boundary(tool, cutting, poll))
         if skey is not None:
             sd, zoa = chosen.sd, chosen.zoa
@@ -339,22 +344,22 @@ class Pipeline(Answers):
                                    zoa_chatter_frequency_hz=zoa.chatter_frequency_hz, zoa_lobe=zoa.lobe)
         return chosen
 
-    def _interruptible(self, should_stop, what: str, compute):
-        """compute() with both assemblies polling should_stop (and the node's should_stop attribute)
+    def _interruptible(self, should_yield, what: str, compute):
+        """compute() with both assemblies polling should_yield (and the node's should_abandon)
         before each segment of every FRF, not only between FRFs: a boundary then yields within a few
         milliseconds instead of up to 0.15 s (bench_shop.py, first answers). what: for the message."""
-        if should_stop is None and self.should_stop is None:
+        if should_yield is None and self.should_abandon is None:
             return compute()
 
         def interrupt():
-            if should_stop is not None and should_stop():
+            if should_yield is not None and should_yield():
                 raise BoundaryInterrupted(f"{what} interrupted")
-            self._check_stop()
+            self._check_abandoned()
 
         with self.assembly.polling(interrupt), self.refine_assembly.polling(interrupt):
             return compute()
 
-    def prepare_speed(self, speed_rpm: float, should_stop=None) -> int:
+    def prepare_speed(self, speed_rpm: float, should_yield=None) -> int:
         """Cache at `speed_rpm` what a tool change to any library tool reuses: the free end of each
         distinct holder of the model's tools (and the spindle nose), so that a first answer then
         couples the cutter alone (bench_shop.py: the first change to each holder cost 40-70 ms
@@ -363,7 +368,7 @@ class Pipeline(Answers):
         if self.settings.method not in ("analytical", "exact") or self.speed_prepared(speed):
             return 0  # (the FEM path has no holder ends)
         try:
-            n = self._interruptible(should_stop, f"holder ends at {speed:g} rpm", lambda: (
+            n = self._interruptible(should_yield, f"holder ends at {speed:g} rpm", lambda: (
                 self.assembly.prepare_holder_ends(self.model.tools, speed, self._frequency_hz,
                                                   method=self.settings.method)))
         except ValueError:  # cannot be done at this speed: not tried again for it
@@ -385,19 +390,19 @@ class Pipeline(Answers):
         except ValueError:
             return ()
 
-    def _speed_dependent_boundary(self, tool, cutting, should_stop=None) -> stability.Boundary:
+    def _speed_dependent_boundary(self, tool, cutting, should_yield=None) -> stability.Boundary:
         s = self.settings
         nodes = s.frf_speeds_rpm
 
         def lobe_frf_at(speed):
-            if should_stop is not None and should_stop():  # yield first: the node takes it up again
+            if should_yield is not None and should_yield():  # yield first: the node takes it up again
                 raise BoundaryInterrupted(f"boundary of tool {tool.id!r} interrupted")
-            self._check_stop()
+            self._check_abandoned()
             # Added (bisection) speeds are one-off: their FRF comes from the near-cacheless assembly so
             # that it never evicts the per-speed spindle receptances of the published grid.
             frf = None if speed in nodes else self.refine_assembly.tool_tip_frf(
                 tool, speed, self._frequency_hz, method=s.method)
-            return self.lobe_frf(tool, speed, cutting, frf=frf, should_stop=should_stop)
+            return self.lobe_frf(tool, speed, cutting, frf=frf, should_yield=should_yield)
 
         step = float(np.max(np.diff(nodes))) if nodes.size > 1 else float(s.frf_speed_step_rpm)
         # keep_lobes=False: only the boundary is kept (the lobes are K x 2 x m per node, megabytes)
@@ -407,7 +412,7 @@ class Pipeline(Answers):
         self.boundary_frf_speeds[(tool, cutting)] = result.frf_speeds_rpm
         return result.boundary
 
-    def compute(self, speed_rpm, tool, on_recommendation=None, should_stop=None,
+    def compute(self, speed_rpm, tool, on_recommendation=None, should_yield=None,
                 prepare_holders: bool = False) -> PipelineResult:
         """FRF at `speed_rpm`, the boundary for `tool`, and the recommendation at `speed_rpm`.
 
@@ -417,7 +422,7 @@ class Pipeline(Answers):
         (`recommendation`). on_recommendation(rec): called as soon as the recommendation is known,
         before the FRF when it does not need it (the node publishes from it). When the tool's boundary
         is neither in memory nor in the store, on_recommendation(rec, stage="first") is called first
-        with `first_recommendation` (milliseconds), then the boundary is computed (should_stop as for
+        with `first_recommendation` (milliseconds), then the boundary is computed (should_yield as for
         `boundary`: BoundaryInterrupted may then be raised after the first stage); prepare_holders:
         then also `prepare_speed` at this speed before the boundary (the node's next tool change
         couples its cutter alone).
@@ -442,10 +447,10 @@ class Pipeline(Answers):
             on_recommendation(self.first_recommendation(speed, tool, frf=frf), stage="first")
             if prepare_holders:
                 try:
-                    self.prepare_speed(speed, should_stop)
+                    self.prepare_speed(speed, should_yield)
                 except ValueError:  # only a head start for later changes: each holder fails on its own tool
                     pass
-        boundary, chosen, problem = self.answering(tool, cutting, should_stop)
+        boundary, chosen, problem = self.answering(tool, cutting, should_yield)
         t1 = time.perf_counter()
         s = self.settings
         rec = None

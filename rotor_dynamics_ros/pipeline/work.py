@@ -8,7 +8,7 @@ Pipeline. Limits and reasons: numerics/limits.py.
 - `tool_problems(...)`: what a tool must satisfy under the settings before any computation: the radial
   depth fits its diameter, and each segment's modal sum fits the mode caps.
 - `assembly_cache_entries(...)`: the per-speed spindle cache bounded in bytes, not only in entries.
-- `Cancelled` / `Pipeline.should_stop`: a long stability boundary checks between its FRFs whether it is
+- `Cancelled` / `Pipeline.should_abandon`: a long stability boundary checks between its FRFs whether it is
   still wanted.
 """
 from __future__ import annotations

@@ -9,7 +9,7 @@
   keeps precomputing the other library tools while inactive. Inputs are taken (and recorded) from
   now on, latest-wins, but not acted on. The precomputation runs on the executor thread, inside the
   ~/change_state callback, so it polls a stop check between FRFs (the plain node's computations poll
-  the worker's, `Worker.should_abandon`, through Pipeline.should_stop): SIGINT/SIGTERM (`interrupt()`,
+  the worker's, `Worker.should_abandon`, through Pipeline.should_abandon): SIGINT/SIGTERM (`interrupt()`,
   called by the executable's signal handler) or a cleanup or shutdown request that arrives meanwhile
   ends it within an FRF; configure then answers success=false and the node stays unconfigured;
 - activate: start publishing: the pending inputs are computed and the present state (lobes, and the
@@ -66,7 +66,7 @@ class RotorDynamicsLifecycleNode(RotorDynamicsNode, LifecycleNode):
         self._closing = True  # what close() sets: nothing is published after it
         worker = self.worker
         if worker is not None:
-            worker.stop()  # its computation stops at its next check (Pipeline.should_stop)
+            worker.stop()  # its computation stops at its next check (Pipeline.should_abandon)
 
     def _configure_stopped(self) -> bool:
         """The precomputation's stop check: interrupted, closing, or a cleanup/shutdown request waits."""
@@ -79,7 +79,7 @@ class RotorDynamicsLifecycleNode(RotorDynamicsNode, LifecycleNode):
                 raise Cancelled("interrupted")
             self._configure()
             # checks the settings against the tool, fills the cache; stops when _configure_stopped()
-            self.pipeline.answering(self.tool, should_stop=self._configure_stopped)  # ZOA, and SD where wanted
+            self.pipeline.answering(self.tool, should_yield=self._configure_stopped)  # ZOA, and SD where wanted
             if self._configure_stopped():
                 raise Cancelled("stopped")
             self._start()

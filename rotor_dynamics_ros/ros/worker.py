@@ -11,10 +11,10 @@ fast-path bookkeeping are written under the node's output lock (`lock`, given), 
 node publishes under, so an output and a switch to new settings never interleave.
 
 Two ways a computation stops early, named apart:
-- `should_yield` (polled by Pipeline.boundary and its FRFs as their should_stop argument): a new input
+- `should_yield` (polled by Pipeline.boundary and its FRFs: their should_yield argument): a new input
   needs an answer; the boundary raises BoundaryInterrupted, the input is answered, and the boundary is
   taken up again first in the background;
-- `should_abandon` (Pipeline.should_stop): the running computation is no longer wanted (closing, or a
+- `should_abandon` (Pipeline.should_abandon): the running computation is no longer wanted (closing, or a
   newer tool or configuration waits); Pipeline raises Cancelled and the job's inputs wait again unless
   newer ones replaced them.
 """
@@ -92,7 +92,7 @@ class Worker:
         self.reused = 0  # speeds answered by the last result (within speed_tolerance_rpm)
         self.stopping = False  # close() or stop(): the thread ends, a computation stops at its next check
         self._thread = None
-        pipeline.should_stop = self.should_abandon
+        pipeline.should_abandon = self.should_abandon
 
     # ------------------------------------------------------------------------------ the node's side
     def start(self) -> None:
@@ -215,7 +215,7 @@ class Worker:
                     self._answering = self.speed
                     try:
                         check_tool(tool, self.pipeline, f"tool {tool.id}")  # what a ToolChange would be refused
-                        self.pipeline.answering(tool, should_stop=self.should_yield)  # ZOA and SD
+                        self.pipeline.answering(tool, should_yield=self.should_yield)  # ZOA and SD
                     except BoundaryInterrupted:  # an input arrived: answer it, then carry on here
                         self.abandoned += 1
                         self._warm_first(tool)
@@ -269,7 +269,7 @@ class Worker:
             return False
         self._job_began("warm", None)
         try:
-            pipeline.prepare_speed(speed, should_stop=self.should_yield)
+            pipeline.prepare_speed(speed, should_yield=self.should_yield)
         except BoundaryInterrupted:  # an input came first: again when next idle at that speed
             pass
         except ValueError as exc:  # not expected (the model loaded); never stop the warming for it
@@ -291,7 +291,7 @@ class Worker:
             keep = model is self.model and (settings.frequency_step_hz, settings.frequency_max_hz, settings.method) == (
                 pipeline.settings.frequency_step_hz, pipeline.settings.frequency_max_hz, pipeline.settings.method)
             pipeline = Pipeline(model, settings, assembly=pipeline.assembly if keep else None, store=self._store)
-            pipeline.should_stop = self.should_abandon
+            pipeline.should_abandon = self.should_abandon
             tool = new_tool or (model.tool(tool.id) if model is not self.model else tool)
             force = True
             with self._lock:  # from now on every output comes from the new pipeline, or none if it fails
@@ -315,7 +315,7 @@ class Worker:
         self._out.state("computing")
         if speed is None:  # nothing to answer yet: compute this tool's lobes and publish them
             try:
-                zoa, chosen, problem = pipeline.answering(tool, should_stop=self.should_yield)
+                zoa, chosen, problem = pipeline.answering(tool, should_yield=self.should_yield)
             except BoundaryInterrupted:  # an input arrived: the lobes follow in the background
                 self._yielded(pipeline, tool, job, None)
                 return
@@ -346,7 +346,7 @@ class Worker:
                 self._out.recommendation(rec, tool, pipeline.settings, stage)
 
         try:
-            result = pipeline.compute(speed, tool, on_recommendation=on_recommendation, should_stop=self.should_yield,
+            result = pipeline.compute(speed, tool, on_recommendation=on_recommendation, should_yield=self.should_yield,
                                       prepare_holders=True)
         except BoundaryInterrupted:  # the first answer is out; the full one follows in the background
             self._yielded(pipeline, tool, job, speed)
