@@ -35,7 +35,8 @@ from ..stability import zoa as stability
 from ..assembly import Assembly
 from ..stability import choose, refine_for_lobes, speed_dependent_boundary
 from ..stability.semidiscretization import SdBoundary
-from .answers import BEST_SPEED_TIE, JUMP, MIN_LOBE_SPEED_RPM, Answers
+from . import answers
+from .answers import BEST_SPEED_TIE, JUMP, MIN_LOBE_SPEED_RPM
 from .band import parameter_band, sampled_band
 from .sd_stage import SdStage
 from .settings import Settings, check_speed
@@ -78,9 +79,10 @@ class PipelineResult:
 
 
 
-class Pipeline(Answers):
+class Pipeline:
     """Keeps one `Assembly` (its per-speed spindle cache) and a per-(tool, cutting) boundary cache, and
     owns the SD stage (`sd`: the delay-equation boundaries, where the stability method wants them).
+The recommendations are read off them by the functions of pipeline/answers.py, with these settings.
 
     `compute(speed_rpm, tool)` is deterministic for a given (model, settings, speed, tool): the caches
     only change how long it takes, never the numbers.
@@ -239,13 +241,15 @@ class Pipeline(Answers):
         except ValueError:
             return None
         if not self.sd.wanted(cutting):
-            return None if boundary is None else self.recommendation_in_range(float(speed_rpm), boundary, tool)
+            return None if boundary is None else answers.recommendation_in_range(
+                s, float(speed_rpm), boundary, tool, self.band(tool))
         if (tool, cutting) in self.sd_failures:
-            return self.no_answer(float(speed_rpm), tool, self.sd_failures[(tool, cutting)])
+            return answers.no_answer(s, float(speed_rpm), tool, self.sd_failures[(tool, cutting)])
         chosen = self.sd.cached(tool, cutting)
         if chosen is None or (boundary is None and self.parameter_band is not None):
             return None
-        return self.recommendation_in_range(float(speed_rpm), chosen.zoa if boundary is None else boundary, tool, chosen)
+        return answers.recommendation_in_range(s, float(speed_rpm), chosen.zoa if boundary is None else boundary,
+                                               tool, self.band(tool), chosen)
 
     def boundary(self, tool, cutting=None, should_yield=None) -> stability.Boundary:
         """Speed-dependent stability boundary for `tool` on settings.boundary_speed_rpm (cached, and
@@ -412,13 +416,46 @@ class Pipeline(Answers):
         self.boundary_frf_speeds[(tool, cutting)] = result.frf_speeds_rpm
         return result.boundary
 
+    def recommendation(self, frf, boundary, cutting, tool, refine: bool = True, lobes=None,
+                       chosen=None):
+        """The recommendation at frf.speed_rpm from the FRF at that very speed: its ZOA lobes, refined
+        for the lobes (`lobe_frf`; refine=False: the published grid as it is), through
+        answers.lobe_recommendation (the absolute limit below MIN_LOBE_SPEED_RPM; docs/node.md); the
+        best speed from the speed-dependent `boundary`. lobes: the ZOA lobes of this FRF reaching down
+        to at least its speed, if the caller has them. Where the delay equation answers the cut
+        (SdStage.wanted) it is the SD window answer at this speed instead
+        (answers.window_recommendation; chosen: the tool's SD boundary, for the best speed), never the
+        ZOA's."""
+        speed = float(frf.speed_rpm)
+        if self.sd.wanted(cutting):
+            return answers.window_recommendation(self.settings, self.sd, speed, tool, cutting, frf=frf,
+                                                 chosen=chosen)
+        grid = (lambda: self.lobe_frf(tool, speed, cutting, frf=frf)) if refine else (
+            lambda: (frf.frequency_hz, frf.H))
+        return answers.lobe_recommendation(self.settings, speed, grid, boundary, cutting, tool,
+                                           self.band(tool), lobes=lobes)
+
+    def first_recommendation(self, speed_rpm: float, tool, frf=None):
+        """The recommendation at `speed_rpm` from the FRF at that speed alone (`frf`, else computed on
+        the published grid), before the tool's speed-dependent boundary exists (stage "first" of the
+        message): answers.first_recommendation (ZOA lobes of that FRF, milliseconds), or, where the
+        delay equation answers the cut, the SD over the speed window from the modal fit of that FRF
+        (answers.window_recommendation; tens of milliseconds), never the ZOA's depth. `recommendation`
+        then gives the "full" one."""
+        tool = self.resolve_tool(tool)
+        cutting = self.cutting_conditions(tool)
+        frf = self.frf(tool, speed_rpm) if frf is None else frf
+        if self.sd.wanted(cutting):
+            return answers.window_recommendation(self.settings, self.sd, float(speed_rpm), tool, cutting, frf=frf)
+        return answers.first_recommendation(self.settings, speed_rpm, frf, cutting, tool, self.band(tool))
+
     def compute(self, speed_rpm, tool, on_recommendation=None, should_yield=None,
                 prepare_holders: bool = False) -> PipelineResult:
         """FRF at `speed_rpm`, the boundary for `tool`, and the recommendation at `speed_rpm`.
 
         speed_rpm: rev/min, finite and >= 0. tool: a tool id or a `Tool`.
         Inside [speed_min_rpm, speed_max_rpm] the recommendation comes from the (cached) boundary
-        (`recommendation_in_range`), outside it from the ZOA lobes of the FRF at that very speed
+        (answers.recommendation_in_range), outside it from the ZOA lobes of the FRF at that very speed
         (`recommendation`). on_recommendation(rec): called as soon as the recommendation is known,
         before the FRF when it does not need it (the node publishes from it). When the tool's boundary
         is neither in memory nor in the store, on_recommendation(rec, stage="first") is called first
@@ -456,9 +493,9 @@ class Pipeline(Answers):
         rec = None
         in_range = s.speed_min_rpm <= speed <= s.speed_max_rpm
         if problem:  # the delay equation should answer and could not: no depth, never the ZOA's
-            rec = self.no_answer(speed, tool, problem)
+            rec = answers.no_answer(s, speed, tool, problem)
         elif in_range:
-            rec = self.recommendation_in_range(speed, boundary, tool, chosen)
+            rec = answers.recommendation_in_range(s, speed, boundary, tool, self.band(tool), chosen)
         if rec is not None and on_recommendation is not None:
             on_recommendation(rec)
         t2 = time.perf_counter()
