@@ -13,11 +13,11 @@ float64 feed_angle_deg            # [deg]
 float64 speed_min_rpm             # search range for best_speed_rpm [rev/min]
 float64 speed_max_rpm
 bool depth_capped_by_flute_length # true if recommended_depth_m was limited by the flute length
-# Which stability solution answered, and how complete it is (issue 15)
+# Which stability solution answered, and how complete it is
 string method                     # "zoa" (zero-order) or "sd" (semi-discretization): the boundary used
 string stage                      # "first": from the FRF at this speed only; "full": the whole boundary
 bool fragile                      # the limit here rests on a Floquet multiplier within ~0.002 of 1
-# Robust recommendation (issue 10): recommended_depth_m = safety_factor * robust_critical_depth_m
+# Robust recommendation (the deepest cut that stays stable under speed and model uncertainty): recommended_depth_m = safety_factor * robust_critical_depth_m
 float64 speed_band                # relative speed band delta of the robust search (0 = off)
 float64 robust_critical_depth_m   # smallest limit over spindle_speed_rpm*(1 +- delta) and the parameter band [m]
 float64 robust_best_speed_rpm     # speed that maximizes the robust depth [rev/min]

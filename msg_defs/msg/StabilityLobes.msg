@@ -14,7 +14,7 @@ float64 radial_depth_m            # radial depth of cut [m]
 float64 diameter_m                # tool diameter [m]
 string milling                    # "down" or "up"
 float64 feed_angle_deg            # feed direction in the x-y plane [deg]
-# Which solution the arrays above are (issue 15); the other, when computed, on its own speed grid
+# Which solution the arrays above are (the zero-order one or the delay equation's); the other, when computed, on its own speed grid
 string method                     # "zoa" or "sd"
 string[] instability              # per point: "hopf", "flip" or "fold" for "sd"; empty for "zoa"
 float64[] zoa_spindle_speed_rpm   # the zero-order boundary beside an "sd" one [rev/min], shape (p,)

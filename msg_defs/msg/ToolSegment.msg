@@ -2,4 +2,4 @@
 float64 length           # axial length [m]
 float64 outer_diameter   # [m]
 float64 inner_diameter   # [m]; 0 for a solid segment
-float64 outer_diameter_end  # [m] at the segment's far end, for a taper (issue 11); 0 = uniform
+float64 outer_diameter_end  # [m] at the segment's far end, for a taper; 0 = uniform
