@@ -79,7 +79,6 @@ def calibration_figure(path: str) -> None:
     import json
 
     import rotor_dynamics_ros as rd
-    from rotor_dynamics_ros._api import model_boundary
     from rotor_dynamics_ros.stability.robust import robust_boundary
 
     nominal = load_model(DEFAULT_MODEL_PATH)
@@ -98,8 +97,8 @@ def calibration_figure(path: str) -> None:
     fit_f = measured.frequency_hz[measured.frequency_hz >= 20.0]
     H_nom = Assembly(nominal).tool_tip_frf("T1", 0.0, fit_f).H
     H_cal = Assembly(calibrated).tool_tip_frf("T1", 0.0, fit_f).H
-    b_nom = model_boundary(nominal, "T1", cut, speeds).boundary
-    b_cal = model_boundary(calibrated, "T1", cut, speeds).boundary
+    b_nom = rd.model_boundary(nominal, "T1", cut, speeds).boundary
+    b_cal = rd.model_boundary(calibrated, "T1", cut, speeds).boundary
     b_band = rd.stability_band(calibrated, "T1", cut, speeds, band, nominal=b_cal)
     robust = robust_boundary(b_cal, 0.02, [b_band.low])
     best = rd.recommend(b_cal, 20000.0, speed_band=0.02, band_boundaries=[b_band.low])

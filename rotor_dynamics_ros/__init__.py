@@ -33,7 +33,7 @@ _EXPORTS = {
     "natural_frequencies": "_api", "campbell": "_api", "Mode": "fem", "Campbell": "fem",
     # stability
     "CuttingConditions": "stability", "stability_lobes": "_api", "stability_boundary": "stability",
-    "speed_dependent_boundary": "stability", "recommend": "stability", "Lobes": "stability",
+    "speed_dependent_boundary": "stability", "model_boundary": "_api", "recommend": "stability", "Lobes": "stability",
     "Boundary": "stability", "SpeedDependentBoundary": "stability", "Recommendation": "stability",
     # files
     "read_frf": "io", "write_frf": "io", "MeasuredFrf": "io", "FrfFileError": "io", "combine_frfs": "io",

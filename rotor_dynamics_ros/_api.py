@@ -78,13 +78,20 @@ def stability_lobes(frf, cutting: CuttingConditions, *, n_lobes: int | None = No
 def model_boundary(model, tool, cutting: CuttingConditions, speed_rpm, *, fmax_hz: float = 4500.0,
                    df_hz: float = 2.0, lobe_tol: float = 0.05, frf_speed_step_rpm: float = 5000.0,
                    method: str = "analytical", rtol: float | None = None, frf=None):
-    """The speed-dependent stability boundary of ``model`` with ``tool`` on the speed grid speed_rpm (s,)
-    rev/min, as `rotor-dynamics lobes` computes it: FRFs at speed nodes every frf_speed_step_rpm
-    (refined by rtol if given), each on the grid df_hz … fmax_hz refined where the lobes jump by
-    more than lobe_tol, interpolated in speed between the nodes. frf(speed_rpm, frequency_hz) -> H
-    (n, 2, 2): where the FRFs come from (default the model's Assembly, or the FEM for method "fem").
-    Returns a SpeedDependentBoundary."""
-    from .stability import frf_speed_nodes, refine_for_lobes, speed_dependent_boundary
+    """The speed-dependent stability boundary of ``model`` with ``tool`` (an id or a Tool) for
+    ``cutting`` on the speed grid speed_rpm (s,) rev/min, as `rotor-dynamics lobes` computes it.
+
+    FRFs at speed nodes every frf_speed_step_rpm (rev/min) over the grid's range (intervals halved
+    where the interpolation across them differs by more than rtol, relative, if given), each on the
+    grid df_hz, 2 df_hz, … fmax_hz (Hz) refined where the lobes jump by more than lobe_tol (relative;
+    refine_for_lobes), their zero-order boundaries interpolated linearly in speed between the nodes
+    (the step all three callers share: stability.refined_speed_boundary). method: "analytical",
+    "exact" or "fem" (FRF_METHODS). frf(speed_rpm, frequency_hz (k,)) -> H (k, 2, 2) m/N: where the
+    FRFs come from (default a fresh Assembly of the model, or the FEM for method "fem").
+    Returns a SpeedDependentBoundary: ``.boundary`` (a Boundary: speed_rpm (s,), depth_limit_m (s,)
+    m, chatter_frequency_hz (s,) Hz, lobe (s,)), ``.frf_speeds_rpm`` (the node speeds used); no idle
+    boundary (``.idle`` None)."""
+    from .stability import frf_speed_nodes, refined_speed_boundary
 
     if method not in FRF_METHODS:
         raise ValueError(f"method: must be one of {', '.join(FRF_METHODS)}, got {method!r}")
@@ -97,13 +104,9 @@ def model_boundary(model, tool, cutting: CuttingConditions, speed_rpm, *, fmax_h
         asm = Assembly(model)
         frf = lambda speed, f: asm.tool_tip_frf(tool, speed, f, method=method).H  # noqa: E731
 
-    def frf_at(speed):
-        f, h, _ = refine_for_lobes(lambda f: frf(speed, f), base, cutting, tol=lobe_tol)
-        return f, h
-
     s = np.asarray(speed_rpm, dtype=float)
     nodes = frf_speed_nodes(float(s.min()), float(s.max()), frf_speed_step_rpm)
-    return speed_dependent_boundary(frf_at, nodes, cutting, speed_rpm=s, idle=False, rtol=rtol)
+    return refined_speed_boundary(frf, base, cutting, s, nodes, lobe_tol=lobe_tol, idle=False, rtol=rtol)
 
 
 def stability_band(model, tool, cutting: CuttingConditions, speed_rpm, band, *, nominal=None,

@@ -47,6 +47,23 @@ def test_tool_tip_frf_is_the_assembly_and_the_fem_reference():
         rd.tool_tip_frf(MODEL, "T1", 0, f, method="fea")
 
 
+def test_model_boundary_at_its_speed_nodes_is_the_boundary_of_a_fine_uniform_grid():
+    """rd.model_boundary refines each node FRF only where the lobes jump (lobe_tol 5 %); at the node
+    speeds its depth limit must agree with the zero-order boundary of the FRF at that speed on a
+    uniform 0.1 Hz grid (20x finer than its 2 Hz base, every mode resolved without refinement) to
+    0.5 %, and the nodes are the ones asked for."""
+    cut = rd.CuttingConditions(teeth=2, diameter=0.018, radial_depth=0.003, milling="down", kt=625e6, kr=100e6)
+    speeds = np.arange(18000.0, 22000.1, 25.0)
+    result = rd.model_boundary(MODEL, "T1", cut, speeds, fmax_hz=3000.0, frf_speed_step_rpm=2000.0)
+    np.testing.assert_array_equal(result.frf_speeds_rpm, [18000.0, 20000.0, 22000.0])
+    assert result.idle is None and result.boundary.depth_limit_m.shape == speeds.shape
+    fine = np.arange(0.1, 3000.0001, 0.1)
+    for node in result.frf_speeds_rpm:
+        lobes = rd.stability_lobes(rd.tool_tip_frf(MODEL, "T1", node, fine), cut, speed_min_rpm=18000.0)
+        reference = rd.stability_boundary(lobes, np.array([node])).depth_limit_m[0]
+        assert result.boundary.depth_limit_m[speeds == node][0] == pytest.approx(reference, rel=5e-3)
+
+
 def test_results_export_and_read_back(tmp_path):
     frf = rd.tool_tip_frf(MODEL, "T2", 30000, F)
     frf.to_npz(tmp_path / "a.npz")

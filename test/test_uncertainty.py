@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 import rotor_dynamics_ros as rd
-from rotor_dynamics_ros._api import model_boundary, stability_band
+from rotor_dynamics_ros import model_boundary, stability_band
 from rotor_dynamics_ros.calibration import get_values
 from rotor_dynamics_ros.calibration.uncertainty import ParameterBand, boundary_band, parse_parameter_ranges
 from rotor_dynamics_ros.cli.main import main

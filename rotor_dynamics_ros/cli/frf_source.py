@@ -6,7 +6,8 @@ is required for a CutPro .frf file, which holds one direction and does not say w
 FRFX.frf:xx --frf FRFY.frf:yy`); @RPM is the speed of a tap test (calibrate only). The files given
 to lobes, depth and modal-fit are one FRF: their entries are joined on their common frequency axis
 (io.combine_frfs). A measured FRF gives one FRF for every spindle speed. The model gives one per
-speed, on the --fmax/--df grid refined where the lobes need it (stability.refine_for_lobes).
+speed, on the --fmax/--df grid refined where the lobes need it (stability.lobe_frf_at_speed: the step
+rd.model_boundary and the node's pipeline take too).
 """
 from __future__ import annotations
 
@@ -16,7 +17,7 @@ import os
 import numpy as np
 
 from ..stability import zoa as st
-from ..stability import refine_for_lobes, resolution_notes
+from ..stability import lobe_frf_at_speed, resolution_notes
 from ..numerics.vocabulary import FRF_METHODS
 
 FRF_HELP = ("a measured FRF: UFF 58 (.uff/.unv), CSV, npz, or CutPro .frf; FILE:ENTRY (xx, yy, xy, yx) takes "
@@ -115,7 +116,6 @@ class FrfSource:
             self._assembly = None
             self._frfs = {}  # speed -> (frequency_hz, H): every node once per command
             self.lobe_tol = args.lobe_tol
-            self.frequency_counts = []
             self.label = f"{self.model.name}, tool {self.tool.id}"
         if args.workpiece_frf:
             self.workpiece = read_frf_arguments(args.workpiece_frf, "--workpiece-frf")
@@ -129,21 +129,25 @@ class FrfSource:
     def frequency(self):
         return self.measured.frequency_hz if not self.from_model else self.frequency_hz
 
+    @property
+    def frequency_counts(self) -> list:
+        """The number of frequencies of each model FRF computed so far (refined for the lobes)."""
+        return [f.size for f, _ in self._frfs.values()]
+
+    def lobe_frf_options(self) -> dict:
+        """What stability.refined_speed_boundary (and lobe_frf_at_speed) take for the model FRFs: where
+        they come from, the base grid, the refinement and this command's per-speed store of them."""
+        return dict(frf_at=self.frf, frequency_hz=self.frequency_hz, lobe_tol=self.lobe_tol, refined=self._frfs)
+
     def frf_at(self, speed_rpm):
         """(frequency_hz, H) at speed_rpm: the base grid refined where the lobes need it. Kept per speed
         for this command: the zero-order boundary and the SD's modal fits ask for the same node speeds."""
         if not self.from_model:
             return self.measured.frequency_hz, self.measured.H
-        key = None if speed_rpm is None else float(speed_rpm)
-        hit = self._frfs.get(key)
-        if hit is None:
-            f, H, _ = refine_for_lobes(lambda f: self._frf(speed_rpm, f), self.frequency_hz, self.cutting,
-                                       tol=self.lobe_tol)
-            self.frequency_counts.append(f.size)
-            hit = self._frfs[key] = (f, H)
-        return hit
+        return lobe_frf_at_speed(cutting=self.cutting, **self.lobe_frf_options())(speed_rpm)
 
-    def _frf(self, speed_rpm, frequency_hz):
+    def frf(self, speed_rpm, frequency_hz):
+        """H (k, 2, 2) m/N of the model at speed_rpm on frequency_hz (k,) Hz, not refined."""
         if self.method == "fem":
             from ..fem import fem_tool_tip_frf
 

@@ -17,7 +17,7 @@ import numpy as np
 from ..stability import recommendation as rec
 from ..stability import zoa as st
 from ..stability import method as st_method
-from ..stability import band_on_sd, sd_boundary_from_frf, speed_dependent_sd
+from ..stability import band_on_sd, refined_speed_boundary, sd_boundary_from_frf, speed_dependent_sd
 from ..stability.robust import DEFAULT_SPEED_BAND
 from . import stability_band as band_cli
 from .frf_source import FRF_HELP, FRF_METHODS, FrfSource
@@ -129,8 +129,8 @@ def compute(args, grid):
     t0 = time.perf_counter()
     if source.from_model:
         nodes = rec.frf_speed_nodes(float(grid.min()), float(grid.max()), args.frf_speed_step)
-        result = rec.speed_dependent_boundary(source.frf_at, nodes, cutting, speed_rpm=grid,
-                                              H_workpiece=hw, idle=True, rtol=args.rtol)
+        result = refined_speed_boundary(cutting=cutting, speed_rpm=grid, node_speeds_rpm=nodes, H_workpiece=hw,
+                                        idle=True, rtol=args.rtol, **source.lobe_frf_options())
         return source, cutting, result, result.idle, list(result.node_lobes), time.perf_counter() - t0
     f, H = source.frf_at(None)
     lobes = st.zoa_lobes(f, H, cutting, H_workpiece=hw, speed_min_rpm=float(grid.min()))

@@ -33,7 +33,7 @@ import numpy as np
 
 from ..stability import zoa as stability
 from ..assembly import Assembly
-from ..stability import choose, refine_for_lobes, speed_dependent_boundary
+from ..stability import choose, lobe_frf_at_speed, refined_speed_boundary
 from ..stability.semidiscretization import SdBoundary
 from . import answers
 from .answers import BEST_SPEED_TIE, JUMP, MIN_LOBE_SPEED_RPM
@@ -167,25 +167,30 @@ The recommendations are read off them by the functions of pipeline/answers.py, w
         """(frequency_hz (m,), H (m, 2, 2)) for the lobes of `tool` at `speed_rpm`: the published grid
         (its FRF `frf` if given, else from the cached `frf`) with the intervals where a lobe jumps by more
         than settings.lobe_tol bisected (frequency_grid.refine_for_lobes; the added frequencies only are
-        evaluated, in `refine_assembly`). lobe_tol = 0: the published grid as it is."""
+        evaluated, in `refine_assembly`, after the stop checks). lobe_tol = 0 (or the FEM path): the
+        published grid as it is. The same step as the boundary's (stability.lobe_frf_at_speed)."""
         tool = self.resolve_tool(tool)
         base = self.frf(tool, speed_rpm) if frf is None else frf
+        return lobe_frf_at_speed(self._added_frequencies(tool, should_yield), base.frequency_hz, cutting,
+                                 self._lobe_tol(), base_at=lambda speed: base.H)(speed_rpm)
+
+    def _lobe_tol(self) -> float | None:
+        """The lobe refinement's tolerance for stability.lobe_frf_at_speed, None where there is none."""
         s = self.settings
-        if not s.lobe_tol or s.method == "fem":
-            return base.frequency_hz, base.H
-        first = [True]
+        return None if not s.lobe_tol or s.method == "fem" else float(s.lobe_tol)
 
-        def at(f):
-            if first[0]:  # refine_for_lobes asks for the base grid first: it is already computed
-                first[0] = False
-                return base.H
+    def _added_frequencies(self, tool, should_yield=None):
+        """frf_at(speed, f (k,)) -> H (k, 2, 2) for the frequencies the lobe refinement adds: from
+        `refine_assembly` (their grids are one-off), after the stop checks (should_yield, should_abandon)."""
+        method = self.settings.method
+
+        def at(speed, f):
             if should_yield is not None and should_yield():
-                raise BoundaryInterrupted(f"lobes of tool {tool.id!r} at {speed_rpm:g} rpm interrupted")
+                raise BoundaryInterrupted(f"lobes of tool {tool.id!r} at {speed:g} rpm interrupted")
             self._check_abandoned()
-            return self.refine_assembly.tool_tip_frf(tool, float(speed_rpm), f, method=s.method).H
+            return self.refine_assembly.tool_tip_frf(tool, float(speed), f, method=method).H
 
-        f, H, _ = refine_for_lobes(at, base.frequency_hz, cutting, tol=float(s.lobe_tol))
-        return f, H
+        return at
 
     # -- the delay-equation (SD) boundary, after the ZOA one
     def has_boundary(self, tool, cutting=None) -> bool:
@@ -398,21 +403,24 @@ The recommendations are read off them by the functions of pipeline/answers.py, w
         s = self.settings
         nodes = s.frf_speeds_rpm
 
-        def lobe_frf_at(speed):
+        def base_at(speed):  # H on the published grid at a speed of the boundary
             if should_yield is not None and should_yield():  # yield first: the node takes it up again
                 raise BoundaryInterrupted(f"boundary of tool {tool.id!r} interrupted")
             self._check_abandoned()
             # Added (bisection) speeds are one-off: their FRF comes from the near-cacheless assembly so
             # that it never evicts the per-speed spindle receptances of the published grid.
-            frf = None if speed in nodes else self.refine_assembly.tool_tip_frf(
-                tool, speed, self._frequency_hz, method=s.method)
-            return self.lobe_frf(tool, speed, cutting, frf=frf, should_yield=should_yield)
+            if speed in nodes:
+                return self.frf(tool, speed).H
+            return self.refine_assembly.tool_tip_frf(tool, speed, self._frequency_hz, method=s.method).H
 
         step = float(np.max(np.diff(nodes))) if nodes.size > 1 else float(s.frf_speed_step_rpm)
+        # The step shared with rd.model_boundary and the CLI; what differs is where the FRFs come from
+        # (the two assemblies, behind the stop checks) and the bisection of the speed intervals.
         # keep_lobes=False: only the boundary is kept (the lobes are K x 2 x m per node, megabytes)
-        result = speed_dependent_boundary(
-            lobe_frf_at, nodes, cutting, speed_rpm=s.boundary_speed_rpm, idle=False, jump=JUMP,
-            safe_side=True, min_step_rpm=MIN_NODE_STEP * step, max_frfs=10 * nodes.size, keep_lobes=False)
+        result = refined_speed_boundary(
+            self._added_frequencies(tool, should_yield), self._frequency_hz, cutting, s.boundary_speed_rpm,
+            nodes, lobe_tol=self._lobe_tol(), base_at=base_at, idle=False, jump=JUMP, safe_side=True,
+            min_step_rpm=MIN_NODE_STEP * step, max_frfs=10 * nodes.size, keep_lobes=False)
         self.boundary_frf_speeds[(tool, cutting)] = result.frf_speeds_rpm
         return result.boundary
 

@@ -16,6 +16,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..io import figures
+from .frequency_grid import refine_for_lobes
 from .zoa import (
     Boundary,
     CuttingConditions,
@@ -253,6 +254,59 @@ def speed_dependent_boundary(frf_at_speed, speed_grid_rpm, cutting: CuttingCondi
     return SpeedDependentBoundary(rotating, idle_boundary, nodes, node_lobes, timings,
                                   error_estimate if rtol is not None else None,
                                   jump if safe_side else None)
+
+
+def lobe_frf_at_speed(frf_at, frequency_hz, cutting: CuttingConditions, lobe_tol: float | None = 0.05, *,
+                      base_at=None, refined: dict | None = None):
+    """speed_rpm -> (frequency_hz (m,), H (m, 2, 2) m/N): the FRF at that speed on the base grid
+    `frequency_hz` (n,) Hz, refined where the lobes jump by more than lobe_tol (refine_for_lobes; only
+    the added frequencies are evaluated); lobe_tol None: the base grid as it is.
+
+    frf_at(speed_rpm, f (k,) Hz) -> H (k, 2, 2) m/N: where the FRFs come from. base_at(speed_rpm) -> H
+    (n, 2, 2) on the base grid, if it comes from elsewhere (a cache); default frf_at(speed, frequency_hz).
+    refined: an optional dict speed_rpm -> (frequency_hz, H), read first and filled: the caller keeps
+    the refined FRFs (the CLI's SD fits ask for the same node speeds). Either callable may raise to
+    stop (the pipeline's polling); nothing is then stored in `refined`."""
+    base_grid = np.asarray(frequency_hz, dtype=float)
+
+    def at(speed_rpm):
+        speed = float(speed_rpm)
+        if refined is not None and speed in refined:
+            return refined[speed]
+        base = frf_at(speed, base_grid) if base_at is None else base_at(speed)
+        if lobe_tol is None:
+            hit = base_grid, base
+        else:
+            first = [True]
+
+            def frf_on(f):
+                if first[0]:  # refine_for_lobes asks for the base grid first: it is already computed
+                    first[0] = False
+                    return base
+                return frf_at(speed, f)
+
+            f, H, _ = refine_for_lobes(frf_on, base_grid, cutting, tol=lobe_tol)
+            hit = f, H
+        if refined is not None:
+            refined[speed] = hit
+        return hit
+
+    return at
+
+
+def refined_speed_boundary(frf_at, frequency_hz, cutting: CuttingConditions, speed_rpm, node_speeds_rpm, *,
+                           lobe_tol: float | None = 0.05, base_at=None, refined: dict | None = None,
+                           **options) -> SpeedDependentBoundary:
+    """The one step "an FRF per speed, refined for the lobes, into a speed-dependent boundary", shared
+    by rd.model_boundary (and so `rotor-dynamics lobes`' band), `rotor-dynamics lobes | depth` and the
+    node's Pipeline.boundary: speed_dependent_boundary over the FRF speeds node_speeds_rpm (J,) rev/min
+    onto speed_rpm (s,) rev/min, each FRF from lobe_frf_at_speed(frf_at, frequency_hz, cutting,
+    lobe_tol, base_at=..., refined=...) (see there for the callables and units). options: those of
+    speed_dependent_boundary (idle, rtol or jump, safe_side, min_step_rpm, max_frfs, keep_lobes,
+    H_workpiece). The callers differ only in where the FRFs come from (their caches, the pipeline's
+    stop checks inside frf_at / base_at) and in the options. Returns a SpeedDependentBoundary."""
+    lobe_frf = lobe_frf_at_speed(frf_at, frequency_hz, cutting, lobe_tol, base_at=base_at, refined=refined)
+    return speed_dependent_boundary(lobe_frf, node_speeds_rpm, cutting, speed_rpm=speed_rpm, **options)
 
 
 def interpolation_error(frf_at_speed, result: SpeedDependentBoundary, cutting: CuttingConditions,
