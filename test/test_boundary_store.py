@@ -49,6 +49,18 @@ def test_the_key_follows_what_the_boundary_depends_on(monkeypatch):
     assert len(set(changed.values()) | {base}) == len(changed) + 1, changed
 
 
+def _same_numbers(a, b, rtol=1e-12):
+    """Two recommendations equal field by field, floats within rtol: a recomputation in the same process
+    may take some intermediate results (the static solutions, the beam roots) from the process-wide
+    caches that earlier tests filled with another batch shape, which changes the last bits only."""
+    for name, x in vars(a).items():
+        y = getattr(b, name)
+        if isinstance(x, float):
+            assert y == pytest.approx(x, rel=rtol, nan_ok=True), name
+        else:
+            assert y == x, name
+
+
 def test_a_restart_reads_the_boundary_instead_of_computing_it(tmp_path):
     settings = Settings(**FAST)
     first = Pipeline(MODEL, settings, store=BoundaryStore(tmp_path))
@@ -67,7 +79,8 @@ def test_a_restart_reads_the_boundary_instead_of_computing_it(tmp_path):
     path.write_bytes(b"not an npz")
     third = Pipeline(MODEL, settings, store=BoundaryStore(tmp_path))
     c = third.compute(21000.0, "T2")
-    assert third.boundary_computations == 1 and c.recommendation == a.recommendation
+    assert third.boundary_computations == 1
+    _same_numbers(a.recommendation, c.recommendation)  # recomputed (a read from the store is exact, above)
     assert BoundaryStore(tmp_path).load(path.stem) is not None
 
 
