@@ -41,6 +41,12 @@ _EXPORTS = {
     "calibrate": "calibration", "CalibrationResult": "calibration", "CalibrationError": "calibration",
     # the stability band under model uncertainty
     "ParameterBand": "calibration", "BoundaryBand": "calibration", "stability_band": "_api",
+    # the time-domain milling simulation
+    "simulate_milling": "simulation", "simulate_cuts": "simulation", "MillingSimulation": "simulation",
+    "Sensor": "simulation", "labelled_cuts": "simulation", "LabelledCut": "simulation",
+    # hearing chatter
+    "ChatterDetector": "chatter", "DetectorSettings": "chatter", "ChatterJudgement": "chatter",
+    "judge_signal": "chatter", "SignalError": "chatter",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]

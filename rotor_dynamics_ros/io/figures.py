@@ -135,3 +135,40 @@ def draw_band(speed_rpm, low_m, high_m, ax=None, *, label: str = "band", **style
     ax.set_xlim(s[0], s[-1])
     ax.legend(loc="upper left")
     return ax
+
+
+def draw_milling(sim, axes=None):
+    """A simulated cut (simulation/result.py): tool-tip displacement (µm), cutting force (N) and the
+    sensor's signal against time (s), and the signal's amplitude spectrum with the tooth-passing
+    harmonics (dashed) and their halves (dotted) marked. axes: 4 axes or None (a new figure)."""
+    if axes is None:
+        _, axes = new_axes(4, figsize=(9, 10), sharex=False)
+        for ax in axes[1:3]:
+            ax.sharex(axes[0])
+    ax_x, ax_f, ax_s, ax_p = axes
+    t = sim.time_s
+    for i, name in enumerate("xy"):
+        ax_x.plot(t, sim.displacement_m[:, i] * 1e6, lw=0.6, label=name)
+        ax_f.plot(t, sim.force_n[:, i], lw=0.6, label=f"F{name}")
+    ax_x.set_ylabel("tool tip (µm)")
+    ax_f.set_ylabel("force (N)")
+    for i, d in enumerate(sim.sensor.directions_deg):
+        ax_s.plot(sim.signal_time_s, sim.signal[:, i], lw=0.5, label=f"{d:g}°")
+    ax_s.set_ylabel(f"{sim.sensor.kind} ({sim.sensor.unit})")
+    ax_s.set_xlabel("time (s)")
+    for ax in (ax_x, ax_f, ax_s):
+        ax.legend(fontsize="small", loc="upper right")
+        ax.grid(alpha=0.3)
+    s = sim.signal - sim.signal.mean(axis=0)
+    win = np.hanning(s.shape[0])[:, None]
+    spec = np.abs(np.fft.rfft(s * win, axis=0)).sum(axis=1) * 2 / win.sum()
+    f = np.fft.rfftfreq(s.shape[0], 1.0 / sim.sample_rate_hz)
+    ax_p.semilogy(f, np.maximum(spec, 1e-300), lw=0.6, color="k")
+    ft = sim.tooth_frequency_hz
+    for k in range(1, int(f[-1] / ft) + 1):
+        ax_p.axvline(k * ft, color="tab:blue", ls="--", lw=0.5)
+        ax_p.axvline((k - 0.5) * ft, color="tab:orange", ls=":", lw=0.5)
+    ax_p.set_xlabel("frequency (Hz)")
+    ax_p.set_ylabel(f"amplitude ({sim.sensor.unit})")
+    ax_p.set_title(f"{sim.speed_rpm:g} rpm, depth {sim.depth_m * 1e3:.3g} mm; tooth passing {ft:.1f} Hz", fontsize="small")
+    return axes

@@ -20,7 +20,9 @@ __all__ = ["LIMITS", "Limit", "cap_text", "one_line", "ERROR_TEXT_MAX_CHARS", "M
            "MAX_FRF_EVALUATIONS", "MAX_LOBE_GRID", "MAX_LOBE_POINTS", "ASSEMBLY_CACHE_MAX_BYTES",
            "COMPUTE_BUDGET_S", "RECORD_TOTAL_MAX_MB", "CONFIG_COMPRESS_BYTES", "TOOL_LIBRARY_MAX_BYTES",
            "TOOL_LIBRARY_MAX_TOOLS", "BOUNDARY_STORE_MAX_MB", "BOUNDARY_FILE_MAX_BYTES",
-           "CERTIFICATE_FILE_MAX_BYTES"]
+           "CERTIFICATE_FILE_MAX_BYTES", "SIMULATION_MAX_STEPS",
+           "VIBRATION_SAMPLE_RATE_HZ", "VIBRATION_MAX_CHANNELS", "VIBRATION_MESSAGE_MAX_SAMPLES", "VIBRATION_MAX_ABS",
+           "CHATTER_SEGMENT_S", "CHATTER_HISTORY_MAX_VALUES"]
 
 
 @dataclass(frozen=True)
@@ -144,6 +146,41 @@ TOOL_LIBRARY_MAX_TOOLS = _limit(
     "entries of data[]; mapping and validating costs ~2 ms per tool, and the node precomputes each "
     "tool's boundary in the background (seconds each): 5000 is beyond any machine's magazine and a "
     "shop's whole library")
+
+# ---- time-domain simulation ------------------------------------------------------------------
+SIMULATION_MAX_STEPS = _limit(
+    "SIMULATION_MAX_STEPS", 20_000_000, "steps x cuts",
+    "of one simulate_cuts call: each step of each cut keeps ~100 bytes (displacement, force, chips, and the "
+    "sensor's signal), so at most ~2 GB; a 0.5 s cut at 20 kHz sensor rate takes ~30 000 steps, so 600 "
+    "such cuts fit in one call")
+
+# ---- vibration signals and the chatter detector --------------------------------------------------
+VIBRATION_SAMPLE_RATE_HZ = _limit(
+    "VIBRATION_SAMPLE_RATE_HZ", (1000.0, 200_000.0), "Hz",
+    "a VibrationSignal's sample rate: below 1 kHz no chatter above 400 Hz can be seen (the default "
+    "model's chatter is at 260-2300 Hz); 200 kHz is beyond the DAQs used on machine tools, and each "
+    "sample is analysed (the detector's cost and memory grow with the rate)")
+VIBRATION_MAX_CHANNELS = _limit(
+    "VIBRATION_MAX_CHANNELS", 8, "channels",
+    "per VibrationSignal: a triaxial accelerometer and a microphone or two need 4; each channel is "
+    "fitted and transformed every hop")
+VIBRATION_MESSAGE_MAX_SAMPLES = _limit(
+    "VIBRATION_MESSAGE_MAX_SAMPLES", 1 << 20, "values",
+    "samples x channels of one VibrationSignal (4 MB as float32 on the wire, 8 MB as float64): a sensor publishes 10-100 chunks per "
+    "second (1000 values each at 20 kHz); a larger chunk is refused before it is copied")
+VIBRATION_MAX_ABS = _limit(
+    "VIBRATION_MAX_ABS", 1e6, "signal unit",
+    "a sample above it is absurd in any of the units used (m/s^2: 100 000 g, beyond accelerometers; "
+    "Pa: 214 dB; m: 1 km): a broken sensor or a wrong unit, refused rather than judged")
+CHATTER_SEGMENT_S = _limit(
+    "CHATTER_SEGMENT_S", (0.02, 1.0), "s",
+    "the detector's analysed segment: 20 ms still spans 3 tooth periods at 5000 rpm with 2 teeth; beyond "
+    "1 s the frequency resolution gains nothing a spindle holds steady for, and the buffer (fs x channels "
+    "x segment) grows to 1.6 M samples at 200 kHz x 8")
+CHATTER_HISTORY_MAX_VALUES = _limit(
+    "CHATTER_HISTORY_MAX_VALUES", 4_000_000, "spectrum values",
+    "the residual spectra the detector keeps to follow a tone's growth (history_s / hop_s spectra up to "
+    "the band, 4x zero-padded): 32 MB; the defaults at 20 kHz keep 41 x 3200")
 
 # ---- OPC UA security files ---------------------------------------------------------------------
 CERTIFICATE_FILE_MAX_BYTES = _limit(
