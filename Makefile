@@ -75,7 +75,7 @@ $(STAMP_MSGS): $(MSG_INPUTS) $(STAMP_DEPS)
 	DESTDIR="$(MSGS_STAGE)" cmake --install "$(MSGS_BUILD)" > "$(BUILD)/msgs-install.log" 2>&1 || \
 	  { tail -40 "$(BUILD)/msgs-install.log" >&2; exit 1; }
 	cp -R --remove-destination "$(MSGS_STAGE)$(VENV)/." "$(VENV)/"
-	$(PY) -c "from rotor_dynamics_msgs.msg import ToolTipFrf, ToolChange, ToolSegment, StabilityLobes, CuttingRecommendation"
+	$(PY) -c "from rotor_dynamics_msgs.msg import ToolTipFrf, ToolChange, ToolSegment, StabilityLobes, CuttingRecommendation, VibrationSignal, ChatterEvent"
 	@touch $@
 $(BUILD):
 	@mkdir -p $@

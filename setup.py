@@ -41,6 +41,7 @@ setup(
             "replay = rotor_dynamics_ros.recording.replay:main",
             "mtconnect_bridge = rotor_dynamics_ros.cli.bridges:main_mtconnect",
             "opcua_bridge = rotor_dynamics_ros.cli.bridges:main_opcua",
+            "chatter_detector = rotor_dynamics_ros.cli.chatter:main",
         ],
     },
 )

@@ -11,6 +11,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ToolTipFrf.msg"
   "msg/StabilityLobes.msg"
   "msg/CuttingRecommendation.msg"
+  "msg/VibrationSignal.msg"
+  "msg/ChatterEvent.msg"
   DEPENDENCIES std_msgs
 )
 

@@ -3,7 +3,7 @@
 <package format="3">
   <name>rotor_dynamics_msgs</name>
   <version>0.1.0</version>
-  <description>Messages of rotor_dynamics_ros: tool changes, tool-tip FRFs, stability lobes and cutting recommendations.</description>
+  <description>Messages of rotor_dynamics_ros: tool changes, tool-tip FRFs, stability lobes, cutting recommendations, vibration signals and chatter events.</description>
   <maintainer email="rotor-dynamics@example.com">rotor_dynamics_ros maintainers</maintainer>
   <license>Apache-2.0</license>
 

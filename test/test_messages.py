@@ -47,6 +47,19 @@ EXPECTED_FIELDS = {
         "speed_band": "double", "robust_critical_depth_m": "double", "robust_best_speed_rpm": "double",
         "robust_best_speed_depth_m": "double", "limited_by": "string",
     },
+    "VibrationSignal": {
+        "header": "std_msgs/Header", "sensor": "string", "unit": "string", "sample_rate_hz": "double",
+        "channels": "uint16", "samples": "sequence<float>", "first_sample_index": "uint64",
+    },
+    "ChatterEvent": {
+        "header": "std_msgs/Header", "state": "string", "chatter": "boolean", "kind": "string",
+        "chatter_frequency_hz": "double", "severity": "double", "reason": "string", "state_age_s": "double",
+        "tool_id": "string", "teeth": "uint16", "spindle_speed_rpm": "double", "tooth_frequency_hz": "double",
+        "harmonic_fraction": "double", "growth_rate_per_s": "double", "growth_std_per_s": "double",
+        "growth_per_period": "double", "span_s": "double", "snr_db": "double", "tone_amplitude": "double",
+        "forced_rms": "double", "amplitude_ratio": "double", "sensor": "string", "unit": "string",
+        "sample_rate_hz": "double", "sequence": "uint32",
+    },
 }
 
 
@@ -95,6 +108,15 @@ def _samples():
                                   depth_capped_by_flute_length=True, method="sd", stage="first", fragile=True,
                                   speed_band=0.02, robust_critical_depth_m=1.9e-3, robust_best_speed_rpm=18_600.0,
                                   robust_best_speed_depth_m=5.2e-3, limited_by="speed band"),
+        msg.VibrationSignal(header=_header(19, "spindle_nose"), sensor="accelerometer", unit="m/s^2",
+                            sample_rate_hz=25_600.0, channels=3, samples=[0.25 * (k % 11) - 1.0 for k in range(3 * n)],
+                            first_sample_index=2**40 + 7),
+        msg.ChatterEvent(header=_header(23, ""), state="chatter", chatter=True, kind="flip",
+                         chatter_frequency_hz=300.8, severity=0.61, reason="growing", state_age_s=0.35, tool_id="T1",
+                         teeth=2, spindle_speed_rpm=18_050.0, tooth_frequency_hz=601.667, harmonic_fraction=0.4999,
+                         growth_rate_per_s=1.9, growth_std_per_s=0.07, growth_per_period=1.0032, span_s=0.4,
+                         snr_db=38.5, tone_amplitude=12.5, forced_rms=230.0, amplitude_ratio=3.4,
+                         sensor="microphone", unit="Pa", sample_rate_hz=25_000.0, sequence=4_000_000_001),
     ]
 
 
