@@ -120,6 +120,7 @@ def _judge(c: PlannedCut, lab, sim_wall, sim_cpu) -> dict:
         "sensor": f"{s.sensor.kind} {s.sample_rate_hz:g} Hz x{s.sensor.channels}", "runout": any(c.runout_m),
         "duration_s": float(s.signal_time_s[-1]), "unstable": bool(lab.unstable), "kind": lab.kind,
         "unstable_kinds": list(lab.unstable_kinds), "multiplier": abs(lab.multiplier),
+        "unstable_fractions": [float(np.mod(np.angle(m) / (2 * np.pi), 1.0)) for m in lab.unstable_multipliers],
         "growth_sd_per_s": math.log(abs(lab.multiplier)) * f_t, "sd_frequency_hz": lab.sd_chatter_frequency_hz,
         "any_chatter": bool(chatter_times), "final_chatter": last.chatter, "final_kind": last.kind,
         "final_frequency_hz": last.frequency_hz, "final_reason": last.reason,
@@ -131,11 +132,14 @@ def _judge(c: PlannedCut, lab, sim_wall, sim_cpu) -> dict:
 
 
 def family_error_hz(row: dict) -> float:
-    """|detected − nearest member of the SD chatter frequency's family ±f_c + k f_t| (Hz)."""
-    f, fc, ft = row["final_frequency_hz"], row["sd_frequency_hz"], row["tooth_frequency_hz"]
-    if not (math.isfinite(f) and math.isfinite(fc)):
+    """|detected − nearest frequency the SD's multipliers outside the unit circle allow| (Hz): each μ
+    allows (± arg μ / 2π + k) f_t; NaN without a detected tone or an unstable multiplier."""
+    f, ft = row["final_frequency_hz"], row["tooth_frequency_hz"]
+    fractions = row["unstable_fractions"]
+    if not (math.isfinite(f) and fractions):
         return math.nan
-    return float(min(abs(((f - s * fc) + ft / 2) % ft - ft / 2) for s in (1, -1)))
+    nu = (f / ft) % 1.0
+    return float(min(min(abs((nu - s * q + 0.5) % 1.0 - 0.5) for s in (1, -1)) for q in fractions) * ft)
 
 
 def score(rows: list[dict]) -> dict:
@@ -146,7 +150,7 @@ def score(rows: list[dict]) -> dict:
         det = [r for r in chat if r["final_chatter"]]
         strict = [r for r in det if r["final_kind"] == r["kind"]]
         lenient = [r for r in det if r["final_kind"] in r["unstable_kinds"]]
-        fam = [family_error_hz(r) for r in det if r["final_kind"] == "hopf"]
+        fam = [family_error_hz(r) for r in det]
         return {"chatter_cuts": len(chat), "detected": len(det),
                 "detection": len(det) / len(chat) if chat else math.nan,
                 "stable_cuts": len(stab), "false_alarms": sum(r["any_chatter"] for r in stab),

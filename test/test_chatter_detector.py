@@ -95,13 +95,31 @@ def test_a_steady_tone_is_persistent_chatter_after_persist_s():
     assert s.persist_s + s.segment_s <= first <= s.persist_s + 3 * s.segment_s + s.confirm * s.hop_s
 
 
-def test_runout_at_a_revolution_harmonic_is_not_chatter_unless_it_outgrows_the_forced_response():
-    # once per turn (f_t / 2 with two teeth) and its odd multiples: where runout acts and flip chatter sits
-    small = judge_signal(signal(tones=[(1.5 * F_T, 0.05, 0.0)]), FS, SPEED, TEETH)  # 0.05 < 1/1.5 and 1/2
-    assert not any(j.chatter for j in small)
-    assert "revolution harmonic" in final(small).reason
-    big = judge_signal(signal(tones=[(1.5 * F_T, 2.0, 0.0)]), FS, SPEED, TEETH)  # above its neighbours 1 and 1/2
-    assert final(big).chatter and final(big).kind == "flip"
+def test_a_loud_steady_tone_is_chatter_before_persist_s():
+    # three times the forced response at its neighbouring harmonics (1/3 and 1/4) and steady: no
+    # transient a change of the cut excites gets there; heard after LOUD_SPAN segments, well before
+    # persist_s
+    js = judge_signal(signal(tones=[(1110.0, 1.0, 0.0)]), FS, SPEED, TEETH)
+    first = next(j for j in js if j.chatter)
+    assert first.reason == "loud and steady" and first.time_s < DetectorSettings().persist_s
+    assert first.amplitude_ratio == pytest.approx(1.0 / (1 / 3), rel=0.05)
+
+
+def test_a_tone_at_a_revolution_harmonic_is_chatter_only_once_heard_growing():
+    # once per turn (f_t / 2 with two teeth) and its odd multiples: where runout's forced response sits,
+    # and flip chatter too. A steady tone there, however large, is not chatter (runout at a resonance);
+    # one that grows is, and stays chatter when it saturates.
+    for amplitude in (0.05, 2.0):  # below and above the neighbouring harmonics (1 and 1/2)
+        js = judge_signal(signal(tones=[(1.5 * F_T, amplitude, 0.0)]), FS, SPEED, TEETH)
+        assert not any(j.chatter for j in js)
+        assert "revolution harmonic" in final(js).reason
+    rng = np.random.default_rng(2)
+    t = np.arange(int(3.0 * FS)) / FS
+    grow = np.minimum(0.02 * np.exp(4.0 * t), 1.0)  # e^{4t}, saturated from ~1 s
+    x = forced(t, rng) + grow * np.cos(2 * np.pi * 1.5 * F_T * t) + 0.01 * rng.standard_normal(t.size)
+    js = judge_signal(x, FS, SPEED, TEETH)
+    assert final(js).chatter and final(js).kind == "flip" and final(js).reason == "persistent"
+    assert all(j.chatter for j in js if j.time_s > 2.0)
 
 
 def test_a_weak_steady_tone_far_below_the_forced_response_is_not_chatter():

@@ -15,13 +15,18 @@ Method (spectra.py does the signal processing):
     growing:    σ − z·se > 0 over one of growth_spans (the short spans answer fast growth first), or
     persistent: over persist_s it is present in most segments and does not decay (σ + z·se ≥ 0). In a
                 stable cut nothing that is not periodic with the tooth pass persists, except the
-                response to runout, which repeats every revolution: a tone on a revolution harmonic
-                (j f_t / N) must also be at least amplitude_ratio × the forced response at the
-                neighbouring tooth harmonics (runout is a fraction of the feed; the flip chatter of an
-                even-toothed cutter, which sits there too, is not). Any persistent tone must reach
-                min_ratio × that forced response: a limit cycle is set by teeth leaving the cut, at
-                vibrations of the order of the chip, while a tone 26 dB under the forced response is a
-                tooth grazing the surface at entry or a weak outside vibration.
+                response to runout, which repeats every revolution. A tone on a revolution harmonic
+                (j f_t / N) is therefore chatter only while it grows, and stays chatter once heard
+                (the flip chatter of an even-toothed cutter sits there too: saturated, it cannot be
+                told from runout's resonant response by the signal alone). Any other persistent tone
+                must reach min_ratio × the forced response at its neighbouring tooth harmonics: a
+                limit cycle is set by teeth leaving the cut, at vibrations of the order of the chip,
+                while a tone 26 dB under the forced response is a tooth grazing the surface at entry
+                or a weak outside vibration.
+    loud:       off the revolution harmonics, at least loud_ratio × the forced response at its
+                neighbouring tooth harmonics and not decaying over LOUD_SPAN segments: a transient that a
+                change of the cut excites is bounded by that change of the forced response, so stays
+                below its neighbours; chatter that saturates before it is seen growing is heard so.
 - Kind: flip (period doubling) if the tone sits at a half-harmonic (k + ½) f_t within flip_tolerance ×
   f_t, else Hopf. Several tones: the chatter one, and among those the largest in displacement (the
   unit's derivative order undone), which is the fundamental rather than a nonlinear overtone.
@@ -51,6 +56,11 @@ DERIVATIVE_ORDER = {"m": 0, "mm": 0, "um": 0, "m/s": 1, "mm/s": 1, "m/s^2": 2, "
 # A persistent tone is there in most segments: at least PRESENT × the floor in PRESENT_SHARE of them
 # (noise alone passes one segment with probability e^-2 = 0.14, eight of nine with ~1e-6).
 PRESENT, PRESENT_SHARE = 2.0, 0.8
+# Flip: within this share of the frequency resolution 1/segment_s of a half-harmonic (2 Hz at 0.1 s);
+# the peak's parabola places a clean tone to a few per cent of a bin, and Hopf chatter near the
+# Hopf-flip junction can lie 4 Hz from the half-harmonic (T1 at 15 870 rpm).
+FLIP_RESOLUTION_SHARE = 0.2
+LOUD_SPAN = 3  # non-overlapping segments over which a loud tone must not decay
 # A change of the cut: the tooth harmonics' amplitudes move by more than CHANGE_MIN (relative) and more
 # than CHANGE_FACTOR x their typical segment-to-segment variation (noise, saturated chatter: 0.01-0.4
 # in the simulated cuts; a depth change by a quarter moves them by ~0.25, from 0.5 to 0.8 x by 0.6).
@@ -70,11 +80,10 @@ class DetectorSettings:
     hop_s of signal (s); history_s: how long a tone's growth is followed (s); band_hz: highest frequency
     judged (Hz; None: 0.4 × the sample rate); low_hz: lowest; false_tone_probability: per bin and
     judgement, that noise alone passes as a tone; average: segments averaged to find tones; z: standard
-    errors in the growth tests; growth_spans: the spans (non-overlapping segments) over which growth is
-    tested, shortest first; persist_s: the span of the persistence test (s); amplitude_ratio: a
-    persistent tone on a revolution harmonic against the neighbouring tooth harmonics; min_ratio: any
-    persistent tone against them; flip_tolerance:
-    |f/f_t − (k + ½)| for flip (None: 0.5/(segment_s f_t), half the resolution); confirm, release: hops
+    errors in the growth tests; growth_spans: the spans (in hops: consecutive, overlapping segments)
+    over which growth is tested, shortest first; persist_s: the span of the persistence test (s); min_ratio: a persistent
+    tone against the neighbouring tooth harmonics; flip_tolerance:
+    |f/f_t − (k + ½)| for flip (None: FLIP_RESOLUTION_SHARE/(segment_s f_t)); confirm, release: hops
     in a row to turn to chatter and back; candidates: tones tested per hop."""
 
     segment_s: float = 0.1
@@ -85,10 +94,10 @@ class DetectorSettings:
     false_tone_probability: float = 1e-9
     average: int = 4
     z: float = 3.0
-    growth_spans: tuple = (3, 5, 9, 19)
+    growth_spans: tuple = (3, 5, 9, 17, 37)
     persist_s: float = 0.8
-    amplitude_ratio: float = 1.0
     min_ratio: float = 0.05
+    loud_ratio: float = 2.0
     flip_tolerance: float | None = None
     confirm: int = 2
     release: int = 4
@@ -108,13 +117,13 @@ class DetectorSettings:
             raise ValueError(f"low_hz: must be >= 0 Hz, got {self.low_hz!r}")
         if not (0 < self.false_tone_probability < 0.1):
             raise ValueError(f"false_tone_probability: must be in (0, 0.1), got {self.false_tone_probability!r}")
-        for name in ("z", "amplitude_ratio", "min_ratio", "persist_s"):
+        for name in ("z", "min_ratio", "loud_ratio", "persist_s"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name}: must be finite and >= 0, got {v!r}")
         spans = tuple(int(s) for s in self.growth_spans)
         if not spans or any(s < 3 for s in spans) or list(spans) != sorted(spans):
-            raise ValueError("growth_spans: increasing segment counts, each >= 3")
+            raise ValueError("growth_spans: increasing hop counts, each >= 3")
         object.__setattr__(self, "growth_spans", spans)
         if self.flip_tolerance is not None and not (0 < self.flip_tolerance < 0.5):
             raise ValueError(f"flip_tolerance: must be in (0, 0.5), got {self.flip_tolerance!r}")
@@ -187,6 +196,7 @@ class _Run:
     spectrum_hops: deque = field(default_factory=deque)  # the hop of each spectrum
     streak: int = 0
     calm: int = 0
+    chatter_info: dict = field(default_factory=dict)  # the last chatter hop's tone
     state: str = "unknown"
     reason: str = field(default="")
 
@@ -344,6 +354,7 @@ class ChatterDetector:
         raw, info = self._judge(run, seg, f_t)
         if raw:
             run.streak, run.calm = run.streak + 1, 0
+            run.chatter_info = info
         else:
             run.streak, run.calm = 0, run.calm + 1
         if run.state != "chatter" and run.streak >= s.confirm:
@@ -352,6 +363,8 @@ class ChatterDetector:
             run.state = "stable"
         elif run.state == "unknown" and raw:
             run.state = "stable"  # a first chatter hop, not yet confirmed
+        if run.state == "chatter" and not raw and run.chatter_info:  # until released: the tone heard
+            info = {**run.chatter_info, "reason": f"held ({info['reason']})"}
         return ChatterJudgement(state=run.state, raw=raw, **info, **base)
 
     def _note_change(self, run: _Run, seg) -> None:
@@ -370,11 +383,10 @@ class ChatterDetector:
         past = np.asarray(run.change, dtype=float)[:-1]
         past = past[np.isfinite(past)]
         typical = float(np.median(past)) if past.size else 0.0
-        run.change[-1] = delta
-        if delta > max(CHANGE_MIN, CHANGE_FACTOR * typical):
+        run.change[-1] = delta  # flagged ones too: a cut whose harmonics vary all the time (saturated
+        if delta > max(CHANGE_MIN, CHANGE_FACTOR * typical):  # chatter) raises its own threshold
             run.changed_hop = run.hops
             run.changed_s = seg.time_s
-            run.change[-1] = math.nan  # not part of the typical variation
 
     def _judge(self, run: _Run, seg, f_t) -> tuple[bool, dict]:
         s = self.settings
@@ -389,14 +401,14 @@ class ChatterDetector:
         k = min(s.average, len(hist))
         avg = spectra.average_spectrum(hist[-k:])
         gate = spectra.noise_gate(k, s.false_tone_probability)
-        cand = spectra.tone_candidates(avg, gate, s.candidates)
+        cand = spectra.tone_candidates(avg, gate, s.candidates, s.segment_s)
         if cand.size == 0:
             return False, dict(reason="no tone above the noise floor", sync_rms=seg.sync_rms)
         order = DERIVATIVE_ORDER.get(run.unit, 0)
         best = None
         for i in cand:
             f = spectra.refine_peak(avg, i)
-            tone = self._tone(hist, seg, f, f_t)
+            tone = self._tone(run, hist, recent, seg, f, f_t)
             tone["snr_db"] = float(10 * math.log10(max(spectra.tone_power(avg, f) / max(avg.floor, 1e-300), 1e-300)))
             key = (tone["chatter"], tone["power"] / f ** (2 * order))  # chatter first, then by displacement
             if best is None or key > best[0]:
@@ -405,46 +417,71 @@ class ChatterDetector:
         tone.pop("power")
         return tone.pop("chatter"), tone
 
-    def _tone(self, hist, seg, f, f_t) -> dict:
+    def _tone(self, run: _Run, hist, recent, seg, f, f_t) -> dict:
         s = self.settings
-        power = np.array([spectra.tone_power(h, f) for h in hist])
-        floor = np.array([max(h.floor, 1e-300) for h in hist])
-        t = np.array([h.time_s for h in hist])
-        y = 0.5 * np.log(np.maximum(power, 1e-300))
-        sd = np.sqrt(np.maximum(floor / (2 * np.maximum(power, 1e-300)), 1e-4))  # 1 % model floor
+
+        def track(specs):  # the tone's log amplitude over segments, its scatter, and times
+            power = np.array([spectra.tone_power(h, f) for h in specs])
+            floor = np.array([max(h.floor, 1e-300) for h in specs])
+            sd = np.sqrt(np.maximum(floor / (2 * np.maximum(power, 1e-300)), 1e-4))  # 1 % model floor
+            return np.array([h.time_s for h in specs]), 0.5 * np.log(np.maximum(power, 1e-300)), sd, power, floor
+
+        t, y, sd, power, floor = track(hist)  # non-overlapping: the persistence test
+        t_h, y_h, sd_h, _, _ = track(recent)  # every hop: growth, resolved in time as the hops are
         amp = math.sqrt(power[-1])
         neighbour = spectra.neighbour_harmonic_amplitude(seg, f)
         ratio = amp / neighbour if neighbour > 0 else math.inf
         tone_rms = amp / math.sqrt(2)
         nu = float(np.mod(f / f_t, 1.0))
-        tol = s.flip_tolerance if s.flip_tolerance is not None else 0.5 / (s.segment_s * f_t)
+        tol = s.flip_tolerance if s.flip_tolerance is not None else FLIP_RESOLUTION_SHARE / (s.segment_s * f_t)
         turn = np.mod(nu * self.teeth, 1.0)  # on a harmonic of the spindle's revolution (runout)?
         info = dict(frequency_hz=f, harmonic_fraction=nu, kind="flip" if abs(nu - 0.5) <= tol else "hopf",
                     snr_db=float(10 * math.log10(max(power[-1] / floor[-1], 1e-300))),
                     tone_amplitude=amp, sync_rms=seg.sync_rms, amplitude_ratio=ratio,
                     severity=tone_rms / math.hypot(tone_rms, seg.sync_rms) if tone_rms > 0 else 0.0,
                     power=float(power[-1]))
-        fits = [(span, *spectra.growth_fit(t[-span:], y[-span:], sd[-span:]))
-                for span in s.growth_spans if span <= t.size]
+        # overlapping segments share data: the error of a fit over them is that of stride-fold fewer points
+        inflate = math.sqrt(s.stride)
+        fits = []
+        for span in s.growth_spans:
+            if span <= t_h.size:
+                sl, se = spectra.growth_fit(t_h[-span:], y_h[-span:], sd_h[-span:])
+                fits.append((span, sl, se * inflate))
         if not fits:
             info.update(chatter=False, reason="warming up the growth history")
             return info
         growing = [(sl, se, span) for span, sl, se in fits if sl - s.z * se > 0]
         n_p = int(round(s.persist_s / s.segment_s)) + 1
+        on_turn = min(turn, 1.0 - turn) * f_t / self.teeth <= tol * f_t
+
+        def steady(span):  # (slope, error, present in most segments, span in s) over the last `span`
+            sl, se = spectra.growth_fit(t[-span:], y[-span:], sd[-span:])
+            above = np.mean(power[-span:] >= PRESENT * floor[-span:]) >= PRESENT_SHARE
+            return sl, se, above, float(t[-1] - t[-span])
+
+        loud = (not on_turn and ratio >= s.loud_ratio and LOUD_SPAN <= t.size < n_p)
         if growing:  # the most precise of the significant ones
             sl, se, span = min(growing, key=lambda g: g[1])
             reason, chatter = "growing", True
+            span_s = float(t_h[-1] - t_h[-span])
+        elif loud and (lambda r: r[0] + s.z * r[1] >= 0 and r[2])(steady(LOUD_SPAN)):
+            # Larger than the forced response next to it, and not decaying: a transient excited by a
+            # change of the cut is bounded by that change of the forced response, so below its
+            # neighbours; saturated chatter is not (fast chatter saturates before it is seen growing)
+            sl, se, _, span_s = steady(LOUD_SPAN)
+            reason, chatter = "loud and steady", True
         elif n_p <= t.size:
-            span = n_p
-            sl, se = spectra.growth_fit(t[-span:], y[-span:], sd[-span:])
-            above = np.mean(power[-span:] >= PRESENT * floor[-span:]) >= PRESENT_SHARE
-            on_turn = min(turn, 1.0 - turn) * f_t / self.teeth <= tol * f_t
+            sl, se, above, span_s = steady(n_p)
+            heard = (run.state == "chatter" and run.chatter_info
+                     and abs(f - run.chatter_info["frequency_hz"]) <= max(tol * f_t, 1.0 / s.segment_s))
             if sl + s.z * se < 0:
                 reason, chatter = "decaying", False
             elif not above:
                 reason, chatter = "not above the noise throughout", False
-            elif on_turn and ratio < s.amplitude_ratio:
-                reason, chatter = "steady at a revolution harmonic, below the forced response (runout)", False
+            elif heard:
+                reason, chatter = "persistent", True  # the chatter heard growing, now saturated
+            elif on_turn:
+                reason, chatter = "steady at a revolution harmonic (runout, or flip chatter heard only growing)", False
             elif ratio < s.min_ratio:
                 reason, chatter = "steady, far below the forced response", False
             else:
@@ -452,8 +489,9 @@ class ChatterDetector:
         else:
             span, sl, se = fits[-1]
             reason, chatter = ("decaying" if sl + s.z * se < 0 else "not yet persistent"), False
+            span_s = float(t_h[-1] - t_h[-span])
         info.update(chatter=chatter, reason=reason, growth_rate_per_s=sl, growth_std_per_s=se,
-                    growth_per_period=math.exp(sl / f_t), span_s=float(t[-1] - t[-span]))
+                    growth_per_period=math.exp(sl / f_t), span_s=span_s)
         return info
 
 

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 LN2 = math.log(2.0)  # the median of an exponential (χ²₂/2) variable over its mean
+SIDELOBE_DB = -31.5  # the Hann window's first sidelobe
 GUARD = 2.5  # bins of 1/(segment length) kept clear around each harmonic
 # The floor is never below the forced vibration's power less DYNAMIC_RANGE_DB: what a 16-bit converter
 # resolves (96 dB of full scale, with the vibration some 15 dB under it). Without it a noise-free signal
@@ -154,15 +155,33 @@ def noise_gate(k: int, probability: float) -> float:
     return hi
 
 
-def tone_candidates(spec: SegmentSpectrum, min_snr: float, count: int = 3) -> np.ndarray:
+def tone_candidates(spec: SegmentSpectrum, min_snr: float, count: int = 3,
+                    segment_s: float | None = None) -> np.ndarray:
     """Bin indices (≤ count) of the strongest local maxima of spec.power among the allowed bins whose
-    power exceeds min_snr × the floor, strongest first."""
+    power exceeds min_snr × the floor, strongest first. A maximum that a stronger one's window
+    sidelobes explain is not a tone: within 4 resolution bins (1/segment_s) of it, or below its Hann
+    sidelobe envelope (−31.5 dB at 2.5 bins, falling 18 dB per octave) plus 6 dB."""
     p = np.where(spec.allowed, spec.power, 0.0)
     peak = np.zeros(p.size, dtype=bool)
     peak[1:-1] = (p[1:-1] > p[:-2]) & (p[1:-1] >= p[2:])
     peak &= p > min_snr * max(spec.floor, 1e-300)
     idx = np.flatnonzero(peak)
-    return idx[np.argsort(-p[idx])][:count]
+    idx = idx[np.argsort(-p[idx])]
+    df = spec.frequency_hz[1] - spec.frequency_hz[0]
+    resolution = 1.0 / segment_s if segment_s else 4 * df  # the zero padding is 4
+    kept = []
+    for i in idx:
+        ok = True
+        for j in kept:
+            d = abs(spec.frequency_hz[i] - spec.frequency_hz[j]) / resolution
+            if d < 4 or p[i] < p[j] * 10 ** ((SIDELOBE_DB + 6 - 60 * math.log10(d / 2.5)) / 10):
+                ok = False
+                break
+        if ok:
+            kept.append(i)
+            if len(kept) == count:
+                break
+    return np.array(kept, dtype=int)
 
 
 def refine_peak(spec: SegmentSpectrum, index: int) -> float:

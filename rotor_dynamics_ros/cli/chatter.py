@@ -22,8 +22,8 @@ Subscribes:  vibration      (rotor_dynamics_msgs/VibrationSignal, best effort)
 Publishes:   chatter_event  (rotor_dynamics_msgs/ChatterEvent, reliable) at output_rate_hz
              /diagnostics   (diagnostic_msgs/DiagnosticArray) at 1 Hz
 Parameters:  model_file, initial_tool, teeth, output_rate_hz, signal_timeout_s, segment_s, hop_s,
-             history_s, band_hz, low_hz, false_tone_probability, z, persist_s, amplitude_ratio,
-             min_ratio, confirm, release   (units and ranges: docs/chatter.md)
+             history_s, band_hz, low_hz, false_tone_probability, z, persist_s, min_ratio, loud_ratio,
+             confirm, release   (units and ranges: docs/chatter.md)
 
 options:
   -h, --help   show this help and exit (ROS is not started)

@@ -47,8 +47,8 @@ DETECTOR_PARAMETERS = {
     "false_tone_probability": ((1e-15, 0.09), "per bin and judgement, that noise alone passes as a tone"),
     "z": ((0.0, 10.0), "standard errors in the growth tests"),
     "persist_s": ((0.0, 100.0), "s: the span a tone must persist over without decaying"),
-    "amplitude_ratio": ((0.0, 1e6), "a persistent tone on a revolution harmonic over the forced response"),
     "min_ratio": ((0.0, 1e6), "any persistent tone over the forced response at its neighbouring harmonics"),
+    "loud_ratio": ((0.0, 1e6), "a tone this far over them is chatter once steady for 3 segments"),
     "confirm": ((1, 100), "judgements in a row that turn the state to chatter"),
     "release": ((1, 100), "judgements in a row that turn it back"),
 }

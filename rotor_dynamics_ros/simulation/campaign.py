@@ -32,7 +32,8 @@ class LabelledCut:
     (m) and sd_kind, sd_chatter_frequency_hz its kind and chatter frequency there; depth_ratio: the
     depth judged (after any depth step) over limit_m; multiplier: the SD's dominant Floquet multiplier
     at that depth; unstable: |multiplier| > 1; kind: the multiplier's kind ('hopf', 'flip', 'fold');
-    unstable_kinds: the kinds of every multiplier outside the unit circle there (deep cuts can have two);
+    unstable_kinds, unstable_multipliers: the kinds and values of every multiplier outside the unit
+    circle there (deep cuts can have several; a multiplier μ allows chatter at (± arg μ / 2π + k) f_t);
     noise_ratio: the noise as defined in the module docstring; onset_s: when the depth steps (inf: no
     step)."""
 
@@ -46,6 +47,7 @@ class LabelledCut:
     unstable: bool
     kind: str
     unstable_kinds: tuple
+    unstable_multipliers: tuple
     noise_ratio: float
     onset_s: float
 
@@ -110,10 +112,11 @@ def labelled_cuts(modal, cutting: CuttingConditions, speed_rpm, depth_ratio, *, 
     cuts = []
     for i in range(speed.size):
         mu = mus[i]
-        unstable_kinds = tuple(sorted({_kind(m) for m in all_mu[i] if abs(m) > 1}))
+        outside = tuple(complex(m) for m in all_mu[i] if abs(m) > 1)
         cuts.append(LabelledCut(sims[i], label, float(limit[i]), str(b.kind[at[i]]),
                                 float(b.chatter_frequency_hz[at[i]]), float(ratio_after[i]), mu, abs(mu) > 1,
-                                _kind(mu), unstable_kinds, float(noise[i]), onset))
+                                _kind(mu), tuple(sorted({_kind(m) for m in outside})), outside,
+                                float(noise[i]), onset))
     return tuple(cuts)
 
 
