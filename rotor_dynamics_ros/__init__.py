@@ -29,16 +29,18 @@ _EXPORTS = {
     "Tool": "model", "Holder": "model", "ModelError": "model", "DEFAULT_MODEL_PATH": "model", "load_model": "model",
     "parse_model": "model", "read_tool_library": "model",
     # tool-tip dynamics
-    "tool_tip_frf": "_api", "ToolTipFrf": "assembly", "Assembly": "assembly",
+    "tool_tip_frf": "_api", "ToolTipFrf": "io", "Assembly": "assembly",
     "natural_frequencies": "_api", "campbell": "_api", "Mode": "fem", "Campbell": "fem",
     # stability
     "CuttingConditions": "stability", "stability_lobes": "_api", "stability_boundary": "stability",
     "speed_dependent_boundary": "stability", "recommend": "stability", "Lobes": "stability",
     "Boundary": "stability", "SpeedDependentBoundary": "stability", "Recommendation": "stability",
     # files
-    "read_frf": "io", "write_frf": "io", "MeasuredFrf": "io", "FrfFileError": "io",
+    "read_frf": "io", "write_frf": "io", "MeasuredFrf": "io", "FrfFileError": "io", "combine_frfs": "io",
+    "write_cutpro": "io",
     # calibration to measured FRFs
     "calibrate": "calibration", "CalibrationResult": "calibration", "CalibrationError": "calibration",
+    "PoorFitError": "calibration",
     # the stability band under model uncertainty
     "ParameterBand": "calibration", "BoundaryBand": "calibration", "stability_band": "_api",
     # the time-domain milling simulation

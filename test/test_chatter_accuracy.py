@@ -22,6 +22,10 @@ import pytest
 import chatter_rig as rig
 from rotor_dynamics_ros.chatter import DetectorSettings
 
+# the module's cuts are simulated and judged once, in the first test's setup: ~150 s of CPU, more on
+# the loaded 2-core machine
+pytestmark = pytest.mark.timeout(900)
+
 SEED = 11
 PER_TOOL = 8
 

@@ -131,7 +131,9 @@ def test_the_node_hears_chatter_over_dds_and_exits_on_sigint(ros_context, cuts):
         # a gap in the sample count restarts the analysis: the stable cut is judged on its own
         probe.stream(stable.simulation, t0=200.0, index0=10_000_000)
         probe.spin(1.0)
-        loud, calm = probe.between(100.0, 103.0), probe.between(200.0, 203.0)
+        # after each stream the node says "no signal for 1 s" (signal_timeout_s), stamped in the cut's time
+        loud, calm = ([e for e in probe.between(t, t + 3.0) if not e.reason.startswith("no signal")]
+                      for t in (100.0, 200.0))
         assert loud and calm
         last = loud[-1]
         assert last.state == "chatter" and last.chatter and last.kind == chatter.kind

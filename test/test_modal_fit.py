@@ -91,10 +91,23 @@ def test_sampling_does_not_change_the_modes(assembly, fits):
     fine = modal_fit(F_FINE, h_fine)
     coarse = fits[0.0][1]
     assert fine.poles.size == coarse.poles.size
-    np.testing.assert_allclose(fine.natural_frequency_hz, coarse.natural_frequency_hz, rtol=2e-5)
-    np.testing.assert_allclose(fine.damping_ratio, coarse.damping_ratio, rtol=2e-3)
+    fn, width = coarse.natural_frequency_hz, 2 * coarse.damping_ratio * coarse.natural_frequency_hz
+    # A nearly repeated pair (x and y modes a few per cent of their half-power width apart: 1525/1530,
+    # 2087/2096 and 3411/3421 Hz at idle, 2-10 Hz apart and 90-200 Hz wide) is the fit's least
+    # determined feature: the cost hardly changes as its two poles move together or apart, so where
+    # the refinement stops on it depends on where it started (up to 1.3 % of the width for the top
+    # pair). Its FRF, checked below, does not; the other modes agree to 2e-5.
+    close = np.diff(fn) < 0.1 * width[1:]
+    paired = np.concatenate([close, [False]]) | np.concatenate([[False], close])
+    assert paired.sum() <= 6
+    np.testing.assert_allclose(fine.natural_frequency_hz[~paired], fn[~paired], rtol=2e-5)
+    np.testing.assert_allclose(fine.damping_ratio[~paired], coarse.damping_ratio[~paired], rtol=2e-3)
+    for k in np.flatnonzero(close):
+        pair = slice(k, k + 2)
+        assert np.max(np.abs(fine.natural_frequency_hz[pair] - fn[pair])) < 0.02 * width[k]
+        np.testing.assert_allclose(fine.damping_ratio[pair], coarse.damping_ratio[pair], rtol=0.02)
     # residues: the split between two close modes (2089/2092 Hz, 120 Hz wide) moves by ~2 %
-    big = np.abs(coarse.residues) > 0.05 * np.abs(coarse.residues).max()
+    big = (np.abs(coarse.residues) > 0.05 * np.abs(coarse.residues).max()) & ~paired[:, None, None]
     np.testing.assert_allclose(np.abs(fine.residues)[big], np.abs(coarse.residues)[big], rtol=0.03)
     f = np.arange(150.0, 4500.0, 0.25)
     diff = np.abs(fine.frf(f) - coarse.frf(f)).max(axis=(1, 2))
@@ -158,7 +171,16 @@ def test_state_space_json_and_quality(fits):
     assert np.allclose(A, np.diag(np.diag(A)))
     iw = 2j * np.pi * f
     h_ss = np.einsum("ik,nk,kj->nij", C, 1.0 / (iw[:, None] - np.diag(A)[None, :]), B)
-    np.testing.assert_allclose(h_ss, model.frf(f, include_hysteretic=False), atol=1e-12 * 1e-5, rtol=1e-9)
+    # Both are sums over the P poles of R_k/(iω − λ_k), in two orders (rank-1 factors here, residues
+    # there). Where the terms cancel (an entry far below its terms, up to 1e7 times here), rounding
+    # is relative to the sum of the terms' magnitudes, not to the entry: the bound of a P-term sum,
+    # P·eps·Σ|R_k,ij|/|iω − λ_k|, with 8x for the SVD factors and the divisions. (It was rtol=1e-9,
+    # which another CPU's BLAS broke by 3.2e-9 on 89 of the 3108 entries.)
+    p, r = model._all_poles()
+    assert A.shape[0] == 2 * p.size  # every residue kept at rank 2: nothing truncated by rank_tol
+    terms = np.einsum("np,pij->nij", 1.0 / np.abs(iw[:, None] - p[None, :]), np.abs(r))
+    err = np.abs(h_ss - model.frf(f, include_hysteretic=False))
+    assert np.all(err <= 8 * p.size * np.finfo(float).eps * terms), (err / terms).max()
     assert np.abs(np.imag(np.poly(np.diag(A)))).max() < 1e-6 * np.abs(np.poly(np.diag(A))).max()  # real system
     back = ModalModel.from_json(model.to_json())
     np.testing.assert_allclose(back.frf(f), model.frf(f), rtol=1e-14, atol=1e-22)
@@ -187,3 +209,57 @@ def test_plot(fits):
 def test_bad_input_names_the_field(kwargs, field):
     with pytest.raises(ValueError, match=field):
         modal_fit(**kwargs)
+
+
+@pytest.mark.parametrize("speed", [15000.0, 30000.0])
+def test_the_modes_are_those_of_the_fem_path(assembly, speed):
+    """Every fitted mode sits at a natural frequency of the FEM path (fem/modes.py: another
+    discretization, the shaft without its hysteretic damping, which moves the modes by 2-4e-4), one to
+    one, at speeds where the x and y modes have split; and so the 12 modes below 4.5 kHz."""
+    from rotor_dynamics_ros.fem.modes import model_modes
+
+    f = np.arange(0.5, 4500.01, 0.5)
+    fit = modal_fit(f, assembly.tool_tip_frf("T1", speed, f).H)
+    fem = np.array([m.frequency_hz for m in model_modes(load_model(), "T1", speed)])
+    damped = np.sort(np.abs(fit.poles.imag)) / (2 * math.pi)
+    assert damped.size == fem.size == 12
+    np.testing.assert_allclose(damped, fem, rtol=1e-3)
+
+
+def test_no_resonance_is_hidden_above_the_band(assembly):
+    """Above the fitted band the model stays near the true FRF (the model evaluated there: a test of
+    the residual terms, which the data never saw), and the SD limit does not move with 4× the steps.
+    Before the response above the band was penalized, this fit had two residual poles at 35 and 76
+    kHz with opposite residues: invisible below 4.5 kHz, a resonance twice the data's peak above it,
+    and an SD limit that fell from 1.2 to 0.3 mm once its steps resolved it."""
+    from rotor_dynamics_ros.stability import CuttingConditions, sd_boundary
+
+    f = np.arange(0.5, 4500.01, 0.5)
+    fit = modal_fit(f, assembly.tool_tip_frf("T1", 10000.0, f).H)
+    peak = np.abs(assembly.tool_tip_frf("T1", 10000.0, f).H).max()
+    above = np.geomspace(4600.0, 100000.0, 400)
+    true = np.abs(assembly.tool_tip_frf("T1", 10000.0, above).H).max(axis=(1, 2))
+    model = np.abs(fit.frf(above, include_hysteretic=False)).max(axis=(1, 2))
+    assert true.max() < 0.02 * peak  # the spindle's own modes up there are small
+    assert model.max() < 0.05 * peak
+    cut = CuttingConditions(teeth=2, diameter=0.018, radial_depth=0.003, milling="down", kt=625e6, kr=100e6)
+    speeds = [12000.0, 15600.0, 22750.0, 30000.0]
+    np.testing.assert_allclose(sd_boundary(fit, cut, speeds, steps=48).depth_limit_m,
+                               sd_boundary(fit, cut, speeds).depth_limit_m, rtol=0.01)
+
+
+def test_the_nodes_lobe_grid_and_a_uniform_grid_give_one_sd(assembly):
+    """The node fits its lobe FRF (0.5 Hz bisected to 0.004 Hz where the lobes jump); the same FRF on
+    the uniform 0.5 Hz grid must give the same SD limits (the fit's nodes do not depend on the
+    sampling). Tool T2 at 20 000 rpm, the default cut, at the node benchmark's speeds."""
+    from rotor_dynamics_ros.stability import CuttingConditions, refine_for_lobes, sd_boundary
+
+    cut = CuttingConditions(teeth=2, diameter=0.018, radial_depth=0.003, milling="down", kt=625e6, kr=100e6)
+    base = np.arange(0.5, 4500.01, 0.5)
+    f, h, _ = refine_for_lobes(lambda x: assembly.tool_tip_frf("T2", 20000.0, x).H, base, cut)
+    assert np.diff(f).min() < 0.01
+    lobe = modal_fit(f, h)
+    uniform = modal_fit(base, assembly.tool_tip_frf("T2", 20000.0, base).H)
+    speeds = [9350.0, 15600.0, 18050.0, 20100.0, 22750.0]
+    np.testing.assert_allclose(sd_boundary(lobe, cut, speeds).depth_limit_m,
+                               sd_boundary(uniform, cut, speeds).depth_limit_m, rtol=0.01)

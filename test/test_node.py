@@ -8,7 +8,7 @@ import re
 import numpy as np
 import pytest
 
-rclpy = pytest.importorskip("rclpy")
+import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: E402
@@ -187,7 +187,7 @@ def test_burst_of_speeds_is_coalesced(rig):
     recomputations = node.computations - c0
     assert 1 <= recomputations <= 50, recomputations
     assert len(probe.depth) - d0 == recomputations
-    assert node.inbox.pending() == 0
+    assert node.worker.inbox.pending() == 0
     assert node.speed_messages >= 2  # received; most were overwritten in the inbox
     # The worker publishes /diagnostics after the FRF, so the last status can still be on its way when
     # the node is idle: wait for it rather than read whichever came last.
@@ -261,6 +261,7 @@ def test_parameter_updates_are_accepted_or_rejected(rig):
     assert spin_until(lambda: probe.depth[-1].recommended_depth_m == pytest.approx(expected, rel=1e-12))
 
 
+@pytest.mark.timeout(360)  # 75 s measured on the loaded 2-core machine: several cold boundaries
 def test_robust_parameters_at_run_time(rig):
     """speed_band (robust on by default) and parameter_ranges: checked when set, in force at once, and
     what the node publishes is what the pipeline computes offline with the same settings."""
@@ -396,7 +397,7 @@ def test_speed_change_within_tolerance_reuses_the_last_result(rig):
     assert spin_until(node.idle, 120.0)
     builds = node.pipeline.assembly.stats["spindle_builds"]
     probe.speed.publish(Float64(data=20005.0))  # within the default 10 rpm
-    assert spin_until(lambda: node.reused >= 1 and node.idle(), 10.0)
+    assert spin_until(lambda: node.worker.reused >= 1 and node.idle(), 10.0)
     probe.speed.publish(Float64(data=20050.0))  # beyond it
     answer_for(probe, spin_until, 20050.0)
     assert not any(m.spindle_speed_rpm == 20005.0 for m in probe.depth + probe.frf)

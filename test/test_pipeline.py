@@ -76,7 +76,8 @@ from rotor_dynamics_ros.pipeline.pipeline import Pipeline  # noqa: E402
 from rotor_dynamics_ros.stability.zoa import boundary_from_frf  # noqa: E402
 from rotor_dynamics_ros.stability.frequency_grid import refine_for_lobes  # noqa: E402
 
-QUICK = Settings(speed_min_rpm=10000.0, speed_max_rpm=30000.0, frequency_step_hz=2.0)
+# the zero-order answers (stability_method zoa); the delay equation's have their own tests below
+QUICK = Settings(speed_min_rpm=10000.0, speed_max_rpm=30000.0, frequency_step_hz=2.0, stability_method="zoa")
 
 
 @pytest.fixture(scope="module")
@@ -106,7 +107,7 @@ def test_in_range_depth_matches_the_zoa_of_the_frf_at_that_very_speed(pipe, mode
     interpolation measured at most 3.1 % on this model (docs/node.md), so 5 % is the tolerance where
     the boundary is continuous; across a jump (a lobe ending within one grid step) the node must err
     on the safe side, never above the exact value by more than that. Both use lobes refined in
-    frequency (stability_grid.refine_for_lobes; the fine-grid reference is checked further below)."""
+    frequency (frequency_grid.refine_for_lobes; the fine-grid reference is checked further below)."""
     cutting = pipe.cutting_conditions(tool)
     fresh = Assembly(model, cache_size=1)
     h = (QUICK.speed_max_rpm - QUICK.speed_min_rpm) / (QUICK.boundary_points - 1)
@@ -281,11 +282,14 @@ def test_speed_band_zero_and_no_ranges_is_the_plain_recommendation(model, pipe):
 
 def test_a_band_of_values_the_model_does_not_have_is_the_boundary_itself(model):
     """cxy is 0 in the default model, so ±50 % of it is 0 in every sample: each sample pipeline's
-    boundary must be the nominal one to the last bit (nothing in a sample is computed differently)."""
+    boundary must be the nominal one (nothing in a sample is computed differently) to rounding. Not
+    to the last bit: what earlier tests of the same process left in the package's caches changes the
+    rounding (after test_api ... test_fem: 1.5e-10 of the depth at 10 of 121 speeds; run alone, 0);
+    a sample computed differently would be off by far more than 1e-8."""
     p = Pipeline(model, BANDQ.validated(parameter_ranges=("bearings.front.cxy=50",)))
     r = p.compute(21000.0, "T1")
     (low,) = p.band("T1")
-    np.testing.assert_array_equal(low.depth_limit_m, r.lobes.depth_limit_m)
+    np.testing.assert_allclose(low.depth_limit_m, r.lobes.depth_limit_m, rtol=1e-8, atol=0)
     assert r.recommendation.limited_by == "plain"
 
 
@@ -302,6 +306,7 @@ def test_a_parameter_band_lowers_the_robust_depth(model):
     assert banded.band("T9") == ()  # unknown: no band, no error
 
 
+@pytest.mark.timeout(300)  # 45 s measured at load average 6 on the 2-core machine
 def test_an_sd_answer_takes_the_speed_band_as_a_zoa_one_does():
     """The SD answer once read the plain limit only (speed_band ignored): up to 13 % deeper than the
     smallest limit over speed·(1 ± δ). Expected here: that minimum read off the SD boundary on a fine
@@ -309,7 +314,8 @@ def test_an_sd_answer_takes_the_speed_band_as_a_zoa_one_does():
     settings = Settings(stability_method="sd", speed_min_rpm=17050.0, speed_max_rpm=19050.0, boundary_points=21,
                         sd_frf_speed_step_rpm=5000.0, speed_band=0.02)
     pipeline = Pipeline(load_model(DEFAULT_MODEL_PATH), settings)
-    chosen = pipeline.sd_boundary("T1")
+    _, chosen, problem = pipeline.answering("T1")
+    assert problem == ""
     b = chosen.boundary
     speed = 18400.0  # its ± 2 % band reaches the flip minimum at 18 050 rpm
     rec = pipeline.compute(speed, "T1").recommendation
@@ -321,3 +327,41 @@ def test_an_sd_answer_takes_the_speed_band_as_a_zoa_one_does():
     assert rec.robust_critical_depth_m == pytest.approx(expected, rel=0.02)
     assert rec.limited_by == "speed band"
     assert rec.recommended_depth_m == pytest.approx(settings.safety_factor * rec.robust_critical_depth_m, rel=1e-9)
+
+
+@pytest.mark.timeout(400)  # a tool's SD boundary and 400 more SD speeds
+def test_the_robust_best_speed_holds_on_the_sd_boundary_between_its_grid_points():
+    """The robust best speed is read off the SD boundary's 50 rpm grid; between grid points a narrow lobe
+    can dip. Sampled at 10 rpm with the same modal fits, the window minimum (n·(1 ± speed_band)) at the
+    node's robust best speed must be within 5 % of the best window minimum of that fine boundary
+    (on the default model the best lies near 9000 rpm; everywhere else even the grid's window minima,
+    from fewer points, stay below it)."""
+    from rotor_dynamics_ros.stability.robust import window_minimum
+    from rotor_dynamics_ros.stability.semidiscretization import sd_boundary
+
+    pipeline = Pipeline(load_model(DEFAULT_MODEL_PATH), Settings())
+    tool = pipeline.resolve_tool("T1")
+    cut = pipeline.cutting_conditions(tool)
+    rec = pipeline.compute(18050.0, tool).recommendation
+    assert rec.method == "sd"
+    band = pipeline.settings.speed_band
+    fine = np.arange(7000.0, 11000.0 + 1, 10.0)
+    nodes = pipeline.settings.sd_frf_speeds_rpm
+    near = nodes[np.argmin(np.abs(fine[:, None] - nodes[None, :]), axis=1)]
+    depth = np.empty(fine.size)
+    for n in np.unique(near):
+        rows = near == n
+        depth[rows] = sd_boundary(pipeline.sd.fit(tool, float(n)), cut, fine[rows],
+                                  depth_max=pipeline.sd.depth_max(tool)).depth_limit_m
+    inner = (fine >= 7000.0 * (1 + band)) & (fine <= 11000.0 * (1 - band))
+    wmin = window_minimum(fine, depth, band, fine)
+    best = float(wmin[inner].max())
+    chosen = pipeline.sd.cached(tool, cut)
+    grid = chosen.boundary
+    # elsewhere the grid's own window minima (an upper bound of the finer ones: fewer points) are lower
+    coarse = window_minimum(grid.speed_rpm, grid.depth_limit_m, band, grid.speed_rpm)
+    outside = (grid.speed_rpm < 7000.0 * (1 + band)) | (grid.speed_rpm > 11000.0 * (1 - band))
+    assert coarse[outside].max() < 0.95 * best
+    assert 7000.0 * (1 + band) <= rec.robust_best_speed_rpm <= 11000.0 * (1 - band)
+    at = float(window_minimum(fine, depth, band, np.array([rec.robust_best_speed_rpm]))[0])
+    assert at >= 0.95 * best, (rec.robust_best_speed_rpm, at, best)

@@ -1,4 +1,4 @@
-"""The frequency functions of the modal sum's terms (timoshenko_modal_sum.py), each written
+"""The frequency functions of the modal sum's terms (modal_sum.py), each written
 straight into the product's scratch rather than built as (m, n) temporaries: the poles
 1/(dp ∓ sdω) of a whirl family's modes, a shared row times a constant (the rigid-body 1/ω², 1/ω),
 the residual rows; and the rows every segment of a build shares, kept once per frequency axis
@@ -9,7 +9,7 @@ import threading
 
 import numpy as np
 
-__all__ = ["Poles", "Scaled", "Tail", "Shared", "shared", "LAZY", "scratch"]
+__all__ = ["Poles", "Scaled", "Tail", "Shared", "shared", "LAZY"]
 
 
 class Poles:
@@ -135,14 +135,5 @@ class Tail:
                 np.copyto(gb, self.rows)
 
 
-_LOCAL = threading.local()
+_LOCAL = threading.local()  # the `shared` rows of this thread's frequency axes
 LAZY = (Poles, Tail, Scaled)
-
-
-def scratch(m, k):
-    """A reused (m, k) complex buffer of this thread for the frequency functions (a fresh one each
-    call would page-fault through megabytes)."""
-    buf = getattr(_LOCAL, "g", None)
-    if buf is None or buf.size < m * k:
-        buf = _LOCAL.g = np.empty(max(m, 32) * k, dtype=complex)
-    return buf[:m * k].reshape(m, k)  # contiguous, so reshapes stay views

@@ -1,4 +1,4 @@
-"""The stability band: the lobes under what is uncertain in the model (issue 10, part 2).
+"""The stability band: the lobes under what is uncertain in the model (docs/calibration.md).
 
 The uncertain values are a ParameterBand: paths in the model file (parameters.py) with either
 user ranges (±% of the value, uniform) or the covariance of ln value that a calibration reports
@@ -10,7 +10,7 @@ linearization, because a boundary is the minimum over lobes: where a lobe takes 
 a kink in every parameter, and a first-order expansion at the nominal values misses that.
 
 The low edge is what the robust recommendation uses as the parameter band
-(stability.recommend(band_boundaries=[band.low])); the speed band then takes the smallest over
+(stability.recommend(band_boundaries=[BoundaryBand.low])); the speed band then takes the smallest over
 n·(1 ± δ) of it and of the nominal boundary.
 """
 from __future__ import annotations
@@ -96,7 +96,8 @@ class ParameterBand:
     def from_report(cls, model, report) -> "ParameterBand":
         """From a calibration report (CalibrationResult.report(), or the path of its JSON file): its
         identified parameters with their covariance, about the values in ``model`` (the calibrated
-        model file). Parameters the report flags as not identified do not vary."""
+        model file). Parameters the report flags as not identified do not vary. A report whose
+        calibrated model was not written (a poor fit) is refused."""
         where = "calibration report"
         if isinstance(report, (str, os.PathLike)):
             where = os.fspath(report)
@@ -115,6 +116,10 @@ class ParameterBand:
                              f"covariance_ln, as `rotor-dynamics calibrate --report` writes)") from None
         if not keep.any():
             raise ValueError(f"{where}: no identified parameter to make a band of")
+        written = report.get("calibrated_model", {}) if isinstance(report, dict) else {}
+        if isinstance(written, dict) and written.get("written") is False:
+            raise ValueError(f"{where}: its calibration was not written ({written.get('outcome', 'a poor fit')}); "
+                             f"its uncertainty describes no model file (calibrate --accept-poor-fit writes one)")
         try:
             nominal = get_values(model, paths)
         except ParameterError as exc:

@@ -1,17 +1,19 @@
 """`rotor-dynamics frf | modes | verify`: tool-tip FRFs, natural modes and the paper's §3.1 check.
 
 Errors (a bad model file, an unknown tool, bad numbers) are raised as ValueError/OSError and turned
-into a one-line message with exit status 2 by cli.py.
+into a one-line message with exit status 2 by cli/main.py.
 """
 from __future__ import annotations
 
 import math
+import os
 import time
 
 import numpy as np
 
-METHODS = ("analytical", "exact", "fem")
-_CSV_HEADER = "frequency_hz,Hxx_re,Hxx_im,Hxy_re,Hxy_im,Hyx_re,Hyx_im,Hyy_re,Hyy_im"  # frf_io.CSV_COLUMNS
+from ..numerics.vocabulary import FRF_METHODS, RECEPTANCE_METHODS
+
+_CSV_HEADER = "frequency_hz,Hxx_re,Hxx_im,Hxy_re,Hxy_im,Hyx_re,Hyx_im,Hyy_re,Hyy_im"  # frf_files.CSV_COLUMNS
 
 
 def register(subparsers) -> None:
@@ -23,9 +25,12 @@ def register(subparsers) -> None:
     p.add_argument("--fmin", type=float, default=0.0, help="lowest frequency, Hz (default 0)")
     p.add_argument("--fmax", type=float, default=4500.0, help="highest frequency, Hz (default 4500)")
     p.add_argument("--df", type=float, default=0.5, help="frequency step, Hz (default 0.5)")
-    p.add_argument("--method", choices=METHODS, default="analytical")
+    p.add_argument("--method", choices=FRF_METHODS, default="analytical")
     p.add_argument("--out", required=True, help="output .npz (frequency_hz, H, speed_rpm, tool_id, method)")
     p.add_argument("--csv", help="also write a CSV: " + _CSV_HEADER)
+    p.add_argument("--cutpro", metavar="PREFIX",
+                   help="also write CutPro .frf files: PREFIX + X.frf (Hxx) and PREFIX + Y.frf (Hyy), receptance m/N "
+                        "(FRFX.frf, FRFY.frf for the prefix FRF; CutPro files hold no cross terms, speed or tool)")
     p.add_argument("--plot", help="also draw |H| and phase to this PNG")
     p.set_defaults(func=cmd_frf)
 
@@ -93,8 +98,8 @@ def compute_frf(model, tool, speed_rpm, frequency_hz, method, assembly=None, max
 
         return fem_tool_tip_frf(model, tool, speed_rpm, frequency_hz,
                                 max_element_length or DEFAULT_MAX_ELEMENT_LENGTH)
-    if method not in METHODS:
-        raise ValueError(f"--method: must be one of {', '.join(METHODS)}, got {method!r}")
+    if method not in FRF_METHODS:
+        raise ValueError(f"--method: must be one of {', '.join(FRF_METHODS)}, got {method!r}")
     if assembly is None:
         from ..assembly import Assembly
 
@@ -113,10 +118,18 @@ def cmd_frf(args) -> int:
              tool_id=np.str_(tool.id), method=np.str_(args.method))
     if args.csv:
         write_csv(args.csv, f, H)
+    cutpro = []
+    if args.cutpro:
+        from ..io import write_cutpro
+
+        cutpro = write_cutpro(args.cutpro, f, H)
     if args.plot:
         plot_frf(args.plot, f, H, f"{model.name}, tool {tool.id}, {args.speed_rpm:g} rpm ({args.method})")
     print(f"{args.method} FRF of {model.name} with tool {tool.id} at {args.speed_rpm:g} rpm: "
           f"{f.size} frequencies {f[0]:g}-{f[-1]:g} Hz in {elapsed:.3f} s -> {args.out}")
+    if cutpro:
+        print(f"  CutPro files (Hxx, Hyy; read back with --frf {os.path.basename(cutpro[0])}:xx "
+              f"--frf {os.path.basename(cutpro[1])}:yy) -> {', '.join(cutpro)}")
     from ..numerics.peaks import frf_peaks
 
     for label, i in (("x", 0), ("y", 1)):
@@ -127,7 +140,7 @@ def cmd_frf(args) -> int:
 
 
 def write_csv(path, frequency_hz, H) -> None:
-    """CSV with one row per frequency: Hz, then Re/Im of Hxx, Hxy, Hyx, Hyy in m/N (frf_io's format,
+    """CSV with one row per frequency: Hz, then Re/Im of Hxx, Hxy, Hyx, Hyy in m/N (io/frf_files.py's format,
     so `lobes --frf FILE.csv` and read_frf read it back)."""
     from ..io import write_frf_csv
 
@@ -200,7 +213,7 @@ def compare_methods(model, tool, speed_rpm, frequency_hz, max_element_length=Non
     from ..assembly import Assembly
 
     out = {}
-    for method in METHODS:
+    for method in FRF_METHODS:
         t0 = time.perf_counter()
         # a fresh Assembly per method: every timing includes its own spindle build
         frf = compute_frf(model, tool, speed_rpm, frequency_hz, method,
@@ -226,11 +239,11 @@ def cmd_verify(args) -> int:
     for name, (i, j) in (("Hxx", (0, 0)), ("Hyy", (1, 1)), ("Hxy", (0, 1))):
         ref = frf_peaks(f, np.abs(results["fem"][0].H[:, i, j]))
         print(f"{name}: {'fem Hz':>9} {'|H| m/N':>10} | " + " | ".join(
-            f"{m + ' Hz':>15} {'df %':>7} {'|H| m/N':>10} {'dH %':>6}" for m in METHODS[:2]))
-        peaks = {m: frf_peaks(f, np.abs(results[m][0].H[:, i, j])) for m in METHODS[:2]}
+            f"{m + ' Hz':>15} {'df %':>7} {'|H| m/N':>10} {'dH %':>6}" for m in RECEPTANCE_METHODS))
+        peaks = {m: frf_peaks(f, np.abs(results[m][0].H[:, i, j])) for m in RECEPTANCE_METHODS}
         for p in ref:
             cells = []
-            for m in METHODS[:2]:
+            for m in RECEPTANCE_METHODS:
                 if not peaks[m]:
                     cells.append(f"{'-':>15} {'':>7} {'':>10} {'':>6}")
                     continue

@@ -2,7 +2,7 @@
 
 Model input uses the FRF at each spindle speed (node FRFs every --frf-speed-step rpm, interpolated in
 speed; see docs/stability.md) and also reports the idle-FRF (0 rpm) answer, as in the paper's Table 3.
-Errors are raised as ValueError/OSError and printed as one line with exit status 2 by cli.py.
+Errors are raised as ValueError/OSError and printed as one line with exit status 2 by cli/main.py.
 """
 from __future__ import annotations
 
@@ -20,10 +20,11 @@ from ..stability import method as st_method
 from ..stability import band_on_sd, sd_boundary_from_frf, speed_dependent_sd
 from ..stability.robust import DEFAULT_SPEED_BAND
 from . import stability_band as band_cli
-from .frf_source import FRF_METHODS, FrfSource
+from .frf_source import FRF_HELP, FRF_METHODS, FrfSource
 
 BOUNDARY_HEADER = st.BOUNDARY_CSV_HEADER
-STABILITY_METHODS = ("auto", "zoa", "sd")
+from ..numerics.vocabulary import STABILITY_METHODS
+from ..numerics.limits import SPEED_GRID_MAX_POINTS
 # 5000 rpm nodes: interpolation within 0.35 % of per-speed FRFs on the default model (docs/stability.md)
 CLI_FRF_SPEED_STEP_RPM = 5000.0
 
@@ -64,8 +65,9 @@ def register(subparsers) -> None:
 def _common(p, speed_range_required: bool = True) -> None:
     p.add_argument("model", metavar="MODEL.yaml", nargs="?", help="model file (or use --frf)")
     p.add_argument("--tool", help="tool id from the model's library (model input)")
-    p.add_argument("--frf", metavar="FILE", help="measured FRF: .npz (frequency_hz, H), .csv or .uff/.unv (58)")
-    p.add_argument("--workpiece-frf", metavar="FILE", help="workpiece FRF, same formats and frame")
+    p.add_argument("--frf", metavar="FILE[:ENTRY]", action="append", help=FRF_HELP)
+    p.add_argument("--workpiece-frf", metavar="FILE[:ENTRY]", action="append",
+                   help="workpiece FRF, same formats and frame (repeat as --frf)")
     p.add_argument("--teeth", type=int, default=None, help="number of teeth (model input: the tool's flutes)")
     p.add_argument("--kt", type=float, default=625e6, help="tangential cutting coefficient, Pa (625e6)")
     p.add_argument("--kr", type=float, default=100e6, help="radial cutting coefficient, Pa (100e6)")
@@ -112,8 +114,8 @@ def _speed_grid(lo, hi, step) -> np.ndarray:
     if not (math.isfinite(step) and step > 0):
         raise ValueError(f"--speed-step: must be > 0 rpm, got {step!r}")
     n = int(math.floor((hi - lo) / step + 1e-9)) + 1
-    if n > 200_001:
-        raise ValueError(f"--speed-step: {n} speeds is too many (at most 200001)")
+    if n > SPEED_GRID_MAX_POINTS:
+        raise ValueError(f"--speed-step: {n} speeds is too many (at most {SPEED_GRID_MAX_POINTS})")
     return lo + step * np.arange(n)
 
 
@@ -238,11 +240,15 @@ def plot_lobes(path, boundary, idle, lobes_list, source, cutting, chosen=None, b
     for j, lobes in enumerate(lobes_list):  # each node's lobes only over the speeds its FRF serves
         lo, hi = (s[0], s[-1]) if edges is None else (max(edges[j], s[0]), min(edges[j + 1], s[-1]))
         lobes.plot(ax, speed_range=(lo, hi), depth_top=top)
+    sd = chosen is not None and chosen.method == "sd"
     label = "boundary (FRF at each speed)" if idle is not None else "boundary"
-    figures.draw_boundary(boundary, ax, label=label, color="C0")
+    if sd:  # the delay equation answers this cut: the zero-order boundary only beside it, dashed
+        label = "zero-order (ZOA) boundary, FRF at each speed: not used" if idle is not None else "zero-order (ZOA)"
+    figures.draw_boundary(boundary, ax, label=label, color="0.35" if sd else "C0", ls="--" if sd else "-",
+                          lw=1.1 if sd else 1.5)
     if idle is not None:
-        figures.draw_boundary(idle, ax, label="boundary (idle FRF, 0 rpm)", color="C3", ls="--", lw=1.4)
-    if chosen is not None and chosen.method == "sd":
+        figures.draw_boundary(idle, ax, label="zero-order boundary, idle FRF (0 rpm)", color="C3", ls=":", lw=1.2)
+    if sd:
         figures.draw_boundary(chosen.boundary, ax, label="boundary, semi-discretization (answers)", color="k",
                               lw=1.6)
         flip = chosen.kind == "flip"

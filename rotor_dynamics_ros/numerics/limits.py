@@ -1,4 +1,4 @@
-"""Every input limit of the package, each with its value and its reason, in one place (issue 14).
+"""Every input limit of the package, each with its value and its reason, in one place.
 
 Hostile or careless input (a ToolChange from any process on the DDS domain, a model or FRF file from a
 user or another tool) must get a clear error, never a crash, a frozen node or unbounded memory. The
@@ -20,9 +20,10 @@ __all__ = ["LIMITS", "Limit", "cap_text", "one_line", "ERROR_TEXT_MAX_CHARS", "M
            "MAX_FRF_EVALUATIONS", "MAX_LOBE_GRID", "MAX_LOBE_POINTS", "ASSEMBLY_CACHE_MAX_BYTES",
            "COMPUTE_BUDGET_S", "RECORD_TOTAL_MAX_MB", "CONFIG_COMPRESS_BYTES", "TOOL_LIBRARY_MAX_BYTES",
            "TOOL_LIBRARY_MAX_TOOLS", "BOUNDARY_STORE_MAX_MB", "BOUNDARY_FILE_MAX_BYTES",
-           "CERTIFICATE_FILE_MAX_BYTES", "SIMULATION_MAX_STEPS",
-           "VIBRATION_SAMPLE_RATE_HZ", "VIBRATION_MAX_CHANNELS", "VIBRATION_MESSAGE_MAX_SAMPLES", "VIBRATION_MAX_ABS",
-           "CHATTER_SEGMENT_S", "CHATTER_HISTORY_MAX_VALUES"]
+           "CERTIFICATE_FILE_MAX_BYTES", "TOOL_NUMBER_MAX", "AGENT_DOCUMENT_MAX_S", "AGENT_RESTARTS_PER_MINUTE",
+           "BRIDGE_LOG_INTERVAL_S", "MAX_SPEED_RPM", "MAX_FREQUENCY_POINTS", "SPEED_GRID_MAX_POINTS",
+           "SIMULATION_MAX_STEPS", "VIBRATION_SAMPLE_RATE_HZ", "VIBRATION_MAX_CHANNELS", "VIBRATION_MESSAGE_MAX_SAMPLES",
+           "VIBRATION_MAX_ABS", "CHATTER_SEGMENT_S", "CHATTER_HISTORY_MAX_VALUES"]
 
 
 @dataclass(frozen=True)
@@ -189,9 +190,50 @@ CERTIFICATE_FILE_MAX_BYTES = _limit(
     "or key is a few kB (PEM or DER); each file is checked to be a regular file under this size before "
     "it or asyncua reads it, so a FIFO or /dev/zero as a parameter cannot block the bridge's thread")
 
+# ---- CNC bridges (what a controller or an MTConnect agent sends) ---------------------------------
+TOOL_NUMBER_MAX = _limit(
+    "TOOL_NUMBER_MAX", 2 ** 32 - 1, "(UInt32 maximum)",
+    "the largest controller tool number: OPC 40502 gives the active tool as a UInt32 (CncChannelType.ToolId), "
+    "the widest any standard defines; a larger number in a tool library, a model or from a controller "
+    "is an error, not a tool (T9223372036854775808 was imported as a tool)")
+AGENT_DOCUMENT_MAX_S = _limit(
+    "AGENT_DOCUMENT_MAX_S", 15.0, "s",
+    "the MTConnect bridge's deadline for one whole document (connect, headers, body) and for each part of "
+    "a stream after the heartbeat: a 4 MiB document (max_document_bytes) needs 2.2 Mbit/s, the cppagent "
+    "demo's 59 kB probe arrives in milliseconds on a LAN. The per-read timeout alone let a /probe that "
+    "dripped a byte every 2 s hold the bridge in 'connecting' for ever; past the deadline it is an ERROR, "
+    "retried with back-off", "document_timeout_s")
+AGENT_RESTARTS_PER_MINUTE = _limit(
+    "AGENT_RESTARTS_PER_MINUTE", 3, "restarts",
+    "more MTConnect agent restarts (a new instanceId) than this within 60 s, or in a row without one "
+    "usable /sample, are a WARN on /diagnostics (a crashing agent, or one whose instanceId changes in "
+    "every answer: 103 probes in 10 s and an INFO line each, ~100 MB of log a day); the re-probes back off "
+    "as reconnects do")
+BRIDGE_LOG_INTERVAL_S = _limit(
+    "BRIDGE_LOG_INTERVAL_S", 60.0, "s",
+    "a bridge logs a repeated problem (a refused reading, a sequence gap, agent restarts) when it appears "
+    "and then at most once per this interval, with the count since: a server that sends a wrong type at "
+    "20 Hz, or an agent in a gap loop, must not fill the log (a WARN line per gap at 500 requests a "
+    "second)")
+
+# ---- speeds and grids ----------------------------------------------------------------------------
+MAX_SPEED_RPM = _limit(
+    "MAX_SPEED_RPM", 200_000.0, "rev/min",
+    "the largest spindle speed taken (a speed input, speed_min_rpm, speed_max_rpm; the bridges refuse a "
+    "reading beyond it): above the fastest milling spindles; a larger number is no spindle's speed")
+MAX_FREQUENCY_POINTS = _limit(
+    "MAX_FREQUENCY_POINTS", 200_001, "frequencies",
+    "the node's largest published grid (frequency_max_hz / frequency_step_hz): 50 kHz in 0.25 Hz steps; "
+    "finer grids within the two parameters' ranges reach 5 million points (one (4, 4) receptance on "
+    "them: 1.3 GB)")
+SPEED_GRID_MAX_POINTS = _limit(
+    "SPEED_GRID_MAX_POINTS", 200_001, "speeds",
+    "of the command line's boundary grid (--speed-min to --speed-max by --speed-step): MAX_SPEED_RPM in "
+    "1 rev/min steps, finer than any lobe needs; every lobe is evaluated at every speed of it")
+
 # ---- FRF files -------------------------------------------------------------------------------------
 FRF_MAX_POINTS = _limit(
-    "FRF_MAX_POINTS", 200_001, "frequencies",
+    "FRF_MAX_POINTS", MAX_FREQUENCY_POINTS, "frequencies",
     "the node's largest grid (50 kHz in 0.25 Hz steps); a 10^7-row CSV took 7.8 GB")
 FRF_FILE_MAX_BYTES = _limit(
     "FRF_FILE_MAX_BYTES", 64 * 2 ** 20, "bytes",

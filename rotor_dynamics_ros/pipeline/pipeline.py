@@ -18,7 +18,7 @@ new speed -> recommendation <= 0.5 s; measured in bench/bench_node.py):
   it (`lobe_frf`): the default model's bearing modes near 262-330 Hz have half-power widths of only
   2.5-5 Hz (c = 10 N s/m), so on the 0.5 Hz grid the lobe flanks, and the depth at many speeds, move by
   tens of percent (measured in bench/bench_lobe_accuracy.py; docs/node.md). The refinement
-  (stability_grid.refine_for_lobes) bisects the intervals where a lobe jumps; the FRF at the added
+  (frequency_grid.refine_for_lobes) bisects the intervals where a lobe jumps; the FRF at the added
   frequencies comes from a second `Assembly` whose tiny cache takes those one-off grids, so they never
   evict the per-speed spindle receptances of the main one that a fast tool change relies on.
 """
@@ -33,16 +33,20 @@ import numpy as np
 
 from ..stability import zoa as stability
 from ..assembly import Assembly
-from ..stability import refine_for_lobes, resolve, speed_dependent_boundary
+from ..stability import choose, refine_for_lobes, speed_dependent_boundary
+from ..stability.semidiscretization import SdBoundary
 from .answers import BEST_SPEED_TIE, JUMP, MIN_LOBE_SPEED_RPM, Answers
 from .band import parameter_band, sampled_band
 from .sd_stage import SdStage
 from .settings import Settings, check_speed
 from .work import Cancelled, assembly_cache_entries, lobe_problem
 
-__all__ = ["BoundaryInterrupted", "Pipeline", "PipelineResult", "compute_sd_boundary", "MIN_LOBE_SPEED_RPM"]
+__all__ = ["BoundaryInterrupted", "Pipeline", "PipelineResult", "MIN_LOBE_SPEED_RPM"]
 
 MIN_NODE_STEP = 0.125  # finest FRF-speed interval, relative to frf_speed_step_rpm (see Pipeline.boundary)
+SD_FORMAT = 4  # the stored SD boundary: its layout and the search that made it (part of its key; bump when the SD changes)
+SD_ARRAYS = ("speed_rpm", "depth_limit_m", "chatter_frequency_hz", "multiplier", "kind", "fragile", "step_counts",
+             "zoa_depth_limit_m", "zoa_chatter_frequency_hz", "zoa_lobe")
 
 
 class BoundaryInterrupted(Exception):
@@ -74,8 +78,9 @@ class PipelineResult:
 
 
 
-class Pipeline(Answers, SdStage):
-    """Keeps one `Assembly` (its per-speed spindle cache) and a per-(tool, cutting) boundary cache.
+class Pipeline(Answers):
+    """Keeps one `Assembly` (its per-speed spindle cache) and a per-(tool, cutting) boundary cache, and
+    owns the SD stage (`sd`: the delay-equation boundaries, where the stability method wants them).
 
     `compute(speed_rpm, tool)` is deterministic for a given (model, settings, speed, tool): the caches
     only change how long it takes, never the numbers.
@@ -104,9 +109,8 @@ class Pipeline(Answers, SdStage):
         # Whole results per (tool, speed): a tool change back to a tool already used at this speed.
         self._results: OrderedDict = OrderedDict()
         self._result_cache_size = 8
-        # (tool, cutting) -> ChosenBoundary with the SD boundary, once computed (sd_boundary)
-        self._sd: OrderedDict = OrderedDict()
-        self.sd_computations = 0
+        self.sd = SdStage(self.settings, self.frf, boundary_cache_size)
+        self.sd_failures: dict = {}  # (tool, cutting) -> why its SD boundary could not be computed
         # should_stop(): set by the node; checked before each FRF of a boundary and of the lobe
         # refinement, and inside them before each segment while a boundary runs (_interruptible),
         # it abandons the computation (Cancelled) once a newer input made it useless.
@@ -155,7 +159,7 @@ class Pipeline(Answers, SdStage):
     def lobe_frf(self, tool, speed_rpm: float, cutting, frf=None, should_stop=None):
         """(frequency_hz (m,), H (m, 2, 2)) for the lobes of `tool` at `speed_rpm`: the published grid
         (its FRF `frf` if given, else from the cached `frf`) with the intervals where a lobe jumps by more
-        than settings.lobe_tol bisected (stability_grid.refine_for_lobes; the added frequencies only are
+        than settings.lobe_tol bisected (frequency_grid.refine_for_lobes; the added frequencies only are
         evaluated, in `refine_assembly`). lobe_tol = 0: the published grid as it is."""
         tool = self.resolve_tool(tool)
         base = self.frf(tool, speed_rpm) if frf is None else frf
@@ -178,25 +182,41 @@ class Pipeline(Answers, SdStage):
 
     # -- the delay-equation (SD) boundary, after the ZOA one
     def has_boundary(self, tool, cutting=None) -> bool:
-        """True if the boundary for `tool` is in memory or in the store (no computation needed)."""
+        """True if the boundaries that answer for `tool` (`answering`) are in memory or in the store (no
+        computation needed)."""
         tool = self.resolve_tool(tool)
         try:
             cutting = self.cutting_conditions(tool) if cutting is None else cutting
         except ValueError:
             return False
-        return (tool, cutting) in self._boundaries or (
+        zoa = (tool, cutting) in self._boundaries or (
             self.store is not None and self._store_key(tool, cutting) in self.store)
+        if not self.sd.wanted(cutting):
+            return zoa
+        if (tool, cutting) in self.sd_failures:
+            return zoa
+        sd = self.sd.cached(tool, cutting) is not None or (
+            self.store is not None and self._store_key(tool, cutting, sd=True) in self.store)
+        return sd and (zoa or self.parameter_band is None)
 
-    def _store_key(self, tool, cutting) -> str:
-        return self.store.key(self.model, tool, cutting, self.settings, extra=(JUMP, MIN_NODE_STEP, BEST_SPEED_TIE))
+    def _store_key(self, tool, cutting, sd: bool = False) -> str:
+        extra = (JUMP, MIN_NODE_STEP, BEST_SPEED_TIE)
+        if sd:  # the SD boundary: its own file, which also depends on its node speeds and the SD code
+            extra += ("sd", tuple(self.settings.sd_frf_speeds_rpm), SD_FORMAT)
+        return self.store.key(self.model, tool, cutting, self.settings, extra=extra)
 
     def is_cached(self, tool) -> bool:
-        """True if the boundary for `tool` under these settings is cached (a tool change is then cheap)."""
+        """True if the boundaries that answer for `tool` under these settings are in memory (a tool
+        change is then cheap)."""
         tool = self.resolve_tool(tool)
         try:
-            return (tool, self.cutting_conditions(tool)) in self._boundaries
+            cutting = self.cutting_conditions(tool)
         except ValueError:
             return False
+        zoa = (tool, cutting) in self._boundaries
+        if not self.sd.wanted(cutting) or (tool, cutting) in self.sd_failures:
+            return zoa
+        return self.sd.cached(tool, cutting) is not None and (zoa or self.parameter_band is None)
 
     def cached_recommendation(self, speed_rpm: float, tool):
         """What `compute(speed_rpm, tool).recommendation` will be, if it can be had from the caches
@@ -213,10 +233,14 @@ class Pipeline(Answers, SdStage):
             boundary = self._boundaries.get((tool, cutting))
         except ValueError:
             return None
-        if boundary is None:
+        if not self.sd.wanted(cutting):
+            return None if boundary is None else self.recommendation_in_range(float(speed_rpm), boundary, tool)
+        if (tool, cutting) in self.sd_failures:
+            return self.no_answer(float(speed_rpm), tool, self.sd_failures[(tool, cutting)])
+        chosen = self.sd.cached(tool, cutting)
+        if chosen is None or (boundary is None and self.parameter_band is not None):
             return None
-        chosen = self._sd.get((tool, cutting)) if resolve(s.stability_method, cutting) == "sd" else None
-        return self.recommendation_in_range(float(speed_rpm), boundary, tool, chosen)
+        return self.recommendation_in_range(float(speed_rpm), chosen.zoa if boundary is None else boundary, tool, chosen)
 
     def boundary(self, tool, cutting=None, should_stop=None) -> stability.Boundary:
         """Speed-dependent stability boundary for `tool` on settings.boundary_speed_rpm (cached, and
@@ -259,6 +283,62 @@ class Pipeline(Answers, SdStage):
             self._bands.pop(old, None)
         return boundary
 
+    def answering(self, tool, cutting=None, should_stop=None):
+        """(ZOA boundary, ChosenBoundary or None, problem): the boundaries that answer for `tool`. Where
+        the stability method wants the delay equation for its cut, the SD one (`sd_boundary`, with the
+        zero-order boundary of its own fits beside it, returned first), or None with the reason it could
+        not be computed (problem, '' else) and the pipeline's ZOA boundary (`boundary`) for the lobes
+        message; elsewhere `boundary`. With a parameter band the pipeline's ZOA boundary is computed for
+        SD too: the band is sampled on it (band_on_sd)."""
+        tool = self.resolve_tool(tool)
+        cutting = self.cutting_conditions(tool) if cutting is None else cutting
+        if not self.sd.wanted(cutting):
+            return self.boundary(tool, cutting, should_stop), None, ""
+        zoa = self.boundary(tool, cutting, should_stop) if self.parameter_band is not None else None
+        failed = self.sd_failures.get((tool, cutting))
+        if failed is None:
+            try:
+                chosen = self.sd_boundary(tool, cutting, should_stop)
+                return (chosen.zoa if zoa is None else zoa), chosen, ""
+            except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+                failed = self.sd_failures[(tool, cutting)] = (
+                    f"semi-discretization of tool {tool.id!r}: {type(exc).__name__}: {exc}")
+        return (self.boundary(tool, cutting, should_stop) if zoa is None else zoa), None, failed
+
+    def sd_boundary(self, tool, cutting, should_stop=None):
+        """The SD ChosenBoundary of `tool` (SdStage.boundary), read from / written to the store."""
+        chosen = self.sd.cached(tool, cutting)
+        if chosen is not None:
+            return chosen
+        skey = None if self.store is None else self._store_key(tool, cutting, sd=True)
+        z = None if skey is None else self.store.load_arrays(skey, SD_ARRAYS)
+        if z is not None and z["speed_rpm"].shape == self.settings.boundary_speed_rpm.shape:
+            sd = SdBoundary(z["speed_rpm"], z["depth_limit_m"], z["chatter_frequency_hz"], z["multiplier"],
+                            z["kind"].astype(str), z["fragile"].astype(bool), int(z["step_counts"].max()),
+                            z["step_counts"])
+            zoa = stability.Boundary(z["speed_rpm"], z["zoa_depth_limit_m"], z["zoa_chatter_frequency_hz"],
+                                     z["zoa_lobe"], cutting, "zoa, of the SD fits")
+            chosen = choose(zoa, sd)
+            self.sd.install(tool, cutting, chosen)
+            self.boundaries_loaded += 1
+            return chosen
+
+        def poll():
+            if should_stop is not None and should_stop():
+                raise BoundaryInterrupted(f"SD boundary of tool {tool.id!r} interrupted")
+            self._check_stop()
+
+        chosen = self._interruptible(should_stop, f"SD boundary of tool {tool.id!r}",
+                                     lambda: self.sd.boundary(tool, cutting, poll))
+        if skey is not None:
+            sd, zoa = chosen.sd, chosen.zoa
+            self.store.save_arrays(skey, speed_rpm=sd.speed_rpm, depth_limit_m=sd.depth_limit_m,
+                                   chatter_frequency_hz=sd.chatter_frequency_hz, multiplier=sd.multiplier,
+                                   kind=np.asarray(sd.kind, dtype="U4"), fragile=np.asarray(sd.fragile),
+                                   step_counts=np.asarray(sd.step_counts), zoa_depth_limit_m=zoa.depth_limit_m,
+                                   zoa_chatter_frequency_hz=zoa.chatter_frequency_hz, zoa_lobe=zoa.lobe)
+        return chosen
+
     def _interruptible(self, should_stop, what: str, compute):
         """compute() with both assemblies polling should_stop (and the node's should_stop attribute)
         before each segment of every FRF, not only between FRFs: a boundary then yields within a few
@@ -271,14 +351,8 @@ class Pipeline(Answers, SdStage):
                 raise BoundaryInterrupted(f"{what} interrupted")
             self._check_stop()
 
-        assemblies = (self.assembly, self.refine_assembly)
-        for a in assemblies:
-            a.interrupt = interrupt
-        try:
+        with self.assembly.polling(interrupt), self.refine_assembly.polling(interrupt):
             return compute()
-        finally:
-            for a in assemblies:
-                a.interrupt = None
 
     def prepare_speed(self, speed_rpm: float, should_stop=None) -> int:
         """Cache at `speed_rpm` what a tool change to any library tool reuses: the free end of each
@@ -371,22 +445,23 @@ class Pipeline(Answers, SdStage):
                     self.prepare_speed(speed, should_stop)
                 except ValueError:  # only a head start for later changes: each holder fails on its own tool
                     pass
-        boundary = self.boundary(tool, cutting, should_stop)
+        boundary, chosen, problem = self.answering(tool, cutting, should_stop)
         t1 = time.perf_counter()
         s = self.settings
         rec = None
         in_range = s.speed_min_rpm <= speed <= s.speed_max_rpm
-        chosen = self._sd.get((tool, cutting)) if resolve(s.stability_method, cutting) == "sd" else None
-        if in_range:
+        if problem:  # the delay equation should answer and could not: no depth, never the ZOA's
+            rec = self.no_answer(speed, tool, problem)
+        elif in_range:
             rec = self.recommendation_in_range(speed, boundary, tool, chosen)
-            if on_recommendation is not None:
-                on_recommendation(rec)
+        if rec is not None and on_recommendation is not None:
+            on_recommendation(rec)
         t2 = time.perf_counter()
         if frf is None:  # (not abandoned for a newer tool: every answered state gets its FRF)
             frf = self.frf(tool, speed)
         t3 = time.perf_counter()
         if rec is None:
-            rec = self.recommendation(frf, boundary, cutting, tool)
+            rec = self.recommendation(frf, boundary, cutting, tool, chosen=chosen)
             if on_recommendation is not None:
                 on_recommendation(rec)
         t4 = time.perf_counter()
@@ -401,7 +476,3 @@ class Pipeline(Answers, SdStage):
         return result
 
 
-def compute_sd_boundary(model, settings: Settings, tool) -> ChosenBoundary:
-    """The SD boundary of `tool` under `settings`, from scratch (what the node's follow-up process runs:
-    a fresh Pipeline, so nothing but the frozen model, settings and tool need cross a process boundary)."""
-    return Pipeline(model, settings).sd_boundary(tool)

@@ -1,5 +1,5 @@
 """Bounded work per computation, checks of a parameter set as a whole, and abandoning a computation that
-a newer input made useless (issue 14). ROS-free; the node and replay call these through Settings and
+a newer input made useless. ROS-free; the node and replay call these through Settings and
 Pipeline. Limits and reasons: numerics/limits.py.
 
 - `work_problem(settings)`: each setting may be inside its range while together they ask for gigabytes
@@ -30,9 +30,7 @@ class Cancelled(Exception):
     """A computation was abandoned because a newer input made it useless (not an error of the input)."""
 
 
-def frequency_count(step_hz: float, max_hz: float) -> int:
-    """Points of the published grid step, 2 step, ..., max (settings.py's `_grid`)."""
-    return int(math.floor(max_hz / step_hz + 1e-9))
+from ..numerics.vocabulary import frequency_count
 
 
 def work_problem(s) -> str | None:
