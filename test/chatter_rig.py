@@ -26,6 +26,7 @@ import numpy as np
 from rotor_dynamics_ros.assembly import Assembly
 from rotor_dynamics_ros.chatter import judge_signal
 from rotor_dynamics_ros.model import Segment, Tool, load_model
+from rotor_dynamics_ros.numerics.vocabulary import frequency_grid
 from rotor_dynamics_ros.simulation import Sensor
 from rotor_dynamics_ros.simulation.campaign import labelled_cuts
 from rotor_dynamics_ros.stability import CuttingConditions
@@ -55,7 +56,7 @@ def modal_models(tools=("T1", "T2", "C3")) -> dict:
 
     model = load_model()
     assembly = Assembly(model)
-    f = np.arange(0.5, 4500.01, 0.5)
+    f = frequency_grid(0.5, 4500.0)  # the node's published grid
     return {t: modal_fit(f, assembly.tool_tip_frf(CUSTOM if t == "C3" else t, FIT_SPEED_RPM, f).H) for t in tools}
 
 

@@ -43,9 +43,10 @@ def t1():
     """The modal fit of T1's model FRF at 18 050 rpm (fitted once for the module)."""
     from rotor_dynamics_ros.assembly import Assembly
     from rotor_dynamics_ros.model import load_model
+    from rotor_dynamics_ros.numerics.vocabulary import frequency_grid
     from rotor_dynamics_ros.stability.modal_fit import modal_fit
 
-    f = np.arange(0.5, 4500.01, 0.5)
+    f = frequency_grid(0.5, 4500.0)  # the node's published grid
     return modal_fit(f, Assembly(load_model()).tool_tip_frf("T1", FLIP_RPM, f).H)
 
 
