@@ -49,6 +49,8 @@ _EXPORTS = {
     # hearing chatter
     "ChatterDetector": "chatter", "DetectorSettings": "chatter", "ChatterJudgement": "chatter",
     "judge_signal": "chatter", "SignalError": "chatter",
+    # a speed when chatter is heard
+    "speed_on_chatter": "stability", "ChatterSpeed": "stability",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]

@@ -22,4 +22,4 @@ float64 speed_band                # relative speed band delta of the robust sear
 float64 robust_critical_depth_m   # smallest limit over spindle_speed_rpm*(1 +- delta) and the parameter band [m]
 float64 robust_best_speed_rpm     # speed that maximizes the robust depth [rev/min]
 float64 robust_best_speed_depth_m # robust critical depth at robust_best_speed_rpm [m]
-string limited_by                 # "plain", "speed band" or "parameter band": what set the recommendation
+string limited_by                 # "plain", "speed band", "parameter band" or "chatter heard": what set it

@@ -23,7 +23,7 @@ __all__ = ["LIMITS", "Limit", "cap_text", "one_line", "ERROR_TEXT_MAX_CHARS", "M
            "CERTIFICATE_FILE_MAX_BYTES", "TOOL_NUMBER_MAX", "AGENT_DOCUMENT_MAX_S", "AGENT_RESTARTS_PER_MINUTE",
            "BRIDGE_LOG_INTERVAL_S", "MAX_SPEED_RPM", "MAX_FREQUENCY_POINTS", "SPEED_GRID_MAX_POINTS",
            "SIMULATION_MAX_STEPS", "VIBRATION_SAMPLE_RATE_HZ", "VIBRATION_MAX_CHANNELS", "VIBRATION_MESSAGE_MAX_SAMPLES",
-           "VIBRATION_MAX_ABS", "CHATTER_SEGMENT_S", "CHATTER_HISTORY_MAX_VALUES"]
+           "VIBRATION_MAX_ABS", "CHATTER_SEGMENT_S", "CHATTER_HISTORY_MAX_VALUES", "CHATTER_EVENT_MAX_BYTES"]
 
 
 @dataclass(frozen=True)
@@ -182,6 +182,11 @@ CHATTER_HISTORY_MAX_VALUES = _limit(
     "CHATTER_HISTORY_MAX_VALUES", 4_000_000, "spectrum values",
     "the residual spectra the detector keeps to follow a tone's growth (history_s / hop_s spectra up to "
     "the band, 4x zero-padded): 32 MB; the defaults at 20 kHz keep 41 x 3200")
+CHATTER_EVENT_MAX_BYTES = _limit(
+    "CHATTER_EVENT_MAX_BYTES", 65536, "bytes",
+    "one ChatterEvent the main node takes (serialized): its numbers are ~200 bytes and its strings (tool "
+    "id, reason, sensor, unit) each a line; a larger message is refused on its raw bytes, before it is "
+    "decoded")
 
 # ---- OPC UA security files ---------------------------------------------------------------------
 CERTIFICATE_FILE_MAX_BYTES = _limit(

@@ -1,22 +1,24 @@
 """Reading the recommendation off a boundary or off the lobes of one FRF (a mixin of `Pipeline`):
 inside the speed range from the cached speed-dependent boundary, outside it (and for a tool's first
 answer) from the FRF at that very speed: its ZOA lobes, or, where the delay equation answers the cut,
-the SD over the speed window around it. ROS-free."""
+the SD over the speed window around it; and the answer to chatter heard (`chatter_answer`). ROS-free."""
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
-from ..stability import Recommendation, band_on_sd, recommend
+from ..stability import ChatterSpeed, Recommendation, band_on_sd, recommend, speed_on_chatter
 from ..stability import zoa as stability
 
-__all__ = ["Answers", "BEST_SPEED_TIE", "JUMP", "MIN_LOBE_SPEED_RPM"]
+__all__ = ["Answers", "BEST_SPEED_TIE", "CHATTER_HEARD", "JUMP", "MIN_LOBE_SPEED_RPM"]
 
 # Below this speed the recommendation uses the absolute stability limit (see Pipeline.recommendation).
 MIN_LOBE_SPEED_RPM = 2000.0
 JUMP = 0.10  # relative step between neighbouring boundary points treated as a discontinuity
 BEST_SPEED_TIE = 0.02  # relative; as recommend.recommend's default tie_tolerance
+CHATTER_HEARD = "chatter heard"  # Recommendation.limited_by of the answer to a chatter event
 
 
 class Answers:
@@ -44,6 +46,37 @@ class Answers:
             rec = self._recommend(chosen.boundary, speed, tool, on_sd, tie_tolerance=BEST_SPEED_TIE, jump=JUMP)
             return dataclasses.replace(rec, method="sd", fragile=chosen.at(speed)[1])
         return self._recommend(boundary, speed, tool, bands, tie_tolerance=BEST_SPEED_TIE, jump=JUMP)
+
+    def chatter_answer(self, rec: Recommendation, tool, chatter_frequency_hz: float, zoa,
+                       chosen=None) -> tuple[Recommendation | None, ChatterSpeed]:
+        """The answer to chatter heard at `rec`'s speed (the recommendation in force there for `tool`):
+        `rec` with its best speed and depth, plain and robust, replaced by the speed the classic rule
+        and the answering boundary suggest (stability/chatter_speed.py), limited_by CHATTER_HEARD; None
+        when no harmonic speed qualifies. zoa, chosen: the tool's answering boundaries
+        (Pipeline.answering): the SD's where it answers, with the same parameter band carried over as
+        recommendation_in_range, else the ZOA's with the band. The depths at the current speed stay the
+        model's (the depth that chattered is not known here)."""
+        s = self.settings
+        bands = self.band(tool)
+        if chosen is not None:
+            source, bands = chosen.boundary, tuple(band_on_sd(chosen.boundary, zoa, b) for b in bands)
+        else:
+            source = zoa
+        suggestion = speed_on_chatter(
+            chatter_frequency_hz, rec.spindle_speed_rpm, self.cutting_conditions(tool).teeth, source,
+            speed_min_rpm=s.speed_min_rpm, speed_max_rpm=s.speed_max_rpm, safety_factor=s.safety_factor,
+            flute_length=tool.flute_length, speed_band=s.speed_band, band_boundaries=bands,
+            tie_tolerance=BEST_SPEED_TIE, jump=JUMP)
+        if not math.isfinite(suggestion.speed_rpm):
+            return None, suggestion
+        usable_plain = suggestion.critical_depth_m * s.safety_factor
+        if tool.flute_length is not None:
+            usable_plain = min(usable_plain, tool.flute_length)
+        return dataclasses.replace(
+            rec, best_speed_rpm=suggestion.speed_rpm, best_speed_depth_m=usable_plain,
+            best_speed_critical_depth_m=suggestion.critical_depth_m, robust_best_speed_rpm=suggestion.speed_rpm,
+            robust_best_speed_critical_depth_m=suggestion.robust_critical_depth_m,
+            robust_best_speed_depth_m=suggestion.depth_m, limited_by=CHATTER_HEARD), suggestion
 
     def _recommend(self, source, speed: float, tool, band_boundaries, **kwargs) -> Recommendation:
         """recommend() with the settings' speed range, safety factor and speed band and the tool's flute

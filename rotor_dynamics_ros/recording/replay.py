@@ -75,8 +75,8 @@ def publish(path, *, rate: float = 1.0, remap=None, topics=None, context=None, w
     with Session(path) as session:
         chosen = session.topic_ids(INPUT_TYPES, topics)
         if not chosen:
-            raise ReplayError(f"{path}: no input topics to publish (std_msgs/msg/Float64 or "
-                              f"rotor_dynamics_msgs/msg/ToolChange); it has: {session.describe()}")
+            raise ReplayError(f"{path}: no input topics to publish (std_msgs/msg/Float64, "
+                              f"rotor_dynamics_msgs/msg/ToolChange or ChatterEvent); it has: {session.describe()}")
         node = rclpy.create_node("rotor_dynamics_replay", context=context)
         try:
             pubs = {}

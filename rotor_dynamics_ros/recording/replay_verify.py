@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from collections import deque
 import os
 import time
 
@@ -24,6 +25,11 @@ from ..numerics.limits import cap_text
 from .session_config import decode_configs
 from .session_config import SESSION_METADATA_NAME
 from .session_file import INPUT_TYPES, OUTPUT_TYPES, Progress, ReplayError, Session, message_class
+
+# Chatter frequencies kept per tool to recompute an answer to chatter: the node coalesces events
+# latest-wins, so the one it answered is among the last few recorded (at 10-20 events a second).
+HEARD_KEPT = 32
+
 
 def compare_fields(recorded, expected, rtol: float, atol: float = 0.0):
     """Field-by-field comparison of two messages of one type (the header is skipped).
@@ -63,7 +69,7 @@ class VerifyReport:
     def __init__(self, rtol: float):
         self.rtol = rtol
         self.rows: dict[tuple, list] = {}  # (topic, field) -> [n, max_abs, max_rel, failures, first_bad]
-        self.inputs = {"spindle_speed": 0, "tool_change": 0, "custom_tools": 0, "rejected": 0}
+        self.inputs = {"spindle_speed": 0, "tool_change": 0, "custom_tools": 0, "rejected": 0, "chatter_event": 0}
         self.outputs = 0
         self.configurations = 1  # distinct recorded configurations used
         self.messages = 0
@@ -86,6 +92,7 @@ class VerifyReport:
     def table(self) -> str:
         lines = [f"verify: {self.messages} messages ({self.inputs['spindle_speed']} spindle_speed, "
                  f"{self.inputs['tool_change']} tool_change with {self.inputs['custom_tools']} custom tools, "
+                 f"{self.inputs['chatter_event']} chatter_event, "
                  f"{self.inputs['rejected']} rejected inputs; {self.outputs} outputs recomputed with "
                  f"{self.configurations} configuration{'s' if self.configurations != 1 else ''}) in "
                  f"{self.seconds:.2f} s ({self.messages / max(self.seconds, 1e-9):.0f} messages/s; "
@@ -159,6 +166,7 @@ def verify(path, *, model_path=None, rtol: float = 1e-6, progress: bool = True) 
         config_index = 0
         classes = {t: message_class(t) for _, t in {**inputs, **outputs}.values()}
         custom: dict = {}  # tool id -> Tool defined by a recorded ToolChange
+        heard: dict = {}  # tool id -> the last HEARD_KEPT chatter frequencies (Hz) recorded for it
         results: dict = {}  # configuration -> {(tool, speed) -> PipelineResult}; one computation, three outputs
         ids = set(inputs) | set(outputs)
         bar = Progress(sum(session.counts.get(i, 0) for i in ids), f"verify {path}", progress)
@@ -183,6 +191,11 @@ def verify(path, *, model_path=None, rtol: float = 1e-6, progress: bool = True) 
                 except ValueError:
                     report.inputs["rejected"] += 1
                 continue
+            if type_name == INPUT_TYPES[2]:
+                report.inputs["chatter_event"] += 1
+                if msg.chatter and msg.state == "chatter":
+                    heard.setdefault(msg.tool_id, deque(maxlen=HEARD_KEPT)).append(float(msg.chatter_frequency_hz))
+                continue
             if type_name == INPUT_TYPES[1]:
                 report.inputs["tool_change"] += 1
                 try:
@@ -203,7 +216,7 @@ def verify(path, *, model_path=None, rtol: float = 1e-6, progress: bool = True) 
                 tool = custom.get(msg.tool_id) or pipeline.resolve_tool(msg.tool_id)
                 t_compute = time.perf_counter()
                 expected = _recompute(pipeline, results.setdefault(config_index, {}), tool, msg, type_name,
-                                      conversions)
+                                      conversions, heard.get(msg.tool_id, ()))
                 report.compute_seconds += time.perf_counter() - t_compute
             except ValueError as exc:
                 report.add(channel.topic, "(recompute)", float("inf"), 0.0, False, f"{where}: {exc}")
@@ -248,8 +261,11 @@ def _same_grid(a, b) -> bool:
     return (a.frequency_step_hz, a.frequency_max_hz, a.method) == (b.frequency_step_hz, b.frequency_max_hz, b.method)
 
 
-def _recompute(pipeline, results, tool, msg, type_name, conversions):
-    """The message the node would have published for this recorded output."""
+def _recompute(pipeline, results, tool, msg, type_name, conversions, heard=()):
+    """The message the node would have published for this recorded output. heard: the chatter
+    frequencies recorded for the tool, latest last; a recommendation limited by chatter heard answers
+    one of them (the node takes the latest waiting when it gets to it, so the one that gives the
+    recorded best speed)."""
     s = pipeline.settings
     if type_name.endswith("/StabilityLobes"):  # depends on the tool and settings only, not the speed
         cutting = pipeline.cutting_conditions(tool)
@@ -266,6 +282,16 @@ def _recompute(pipeline, results, tool, msg, type_name, conversions):
     # stage "first": what the node published before the tool's boundary existed (from the FRF at the speed)
     first = getattr(msg, "stage", "full") == "first"
     rec = pipeline.first_recommendation(msg.spindle_speed_rpm, tool, frf=result.frf) if first else result.recommendation
+    from ..pipeline.answers import CHATTER_HEARD
+
+    if getattr(msg, "limited_by", "") == CHATTER_HEARD:
+        if not heard:
+            raise ValueError("a recommendation limited by chatter heard, without a chatter_event before it")
+        zoa, chosen, _ = pipeline.answering(tool)
+        answers = [a for a in (pipeline.chatter_answer(rec, tool, f, zoa, chosen)[0] for f in heard) if a is not None]
+        if not answers:
+            raise ValueError("a recommendation limited by chatter heard, but no recorded chatter_event gives one")
+        rec = min(answers, key=lambda a: abs(a.best_speed_rpm - msg.best_speed_rpm))
     return conversions.recommendation_to_message(
         tool.id, rec, speed_min_rpm=s.speed_min_rpm, speed_max_rpm=s.speed_max_rpm,
         feed_angle_deg=s.feed_angle_deg, stage="first" if first else "full")

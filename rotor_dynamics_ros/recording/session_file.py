@@ -13,7 +13,8 @@ from .recover import MAGIC, check_magic
 from .session_config import decode_configs
 from .session_config import SESSION_METADATA_NAME
 
-INPUT_TYPES = ("std_msgs/msg/Float64", "rotor_dynamics_msgs/msg/ToolChange")
+# spindle_speed, tool_change (and tool_prepare), chatter_event: what the node acts on
+INPUT_TYPES = ("std_msgs/msg/Float64", "rotor_dynamics_msgs/msg/ToolChange", "rotor_dynamics_msgs/msg/ChatterEvent")
 OUTPUT_TYPES = ("rotor_dynamics_msgs/msg/ToolTipFrf", "rotor_dynamics_msgs/msg/CuttingRecommendation",
                 "rotor_dynamics_msgs/msg/StabilityLobes")
 

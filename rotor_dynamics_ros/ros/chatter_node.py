@@ -29,13 +29,12 @@ from ..messages.guards import count_problem, raw_segment_count, tool_id_nul_prob
 from ..messages.vibration import event_to_message, raw_size_problem, vibration_from_message
 from ..model import DEFAULT_MODEL_PATH, load_model
 from ..numerics.limits import CHATTER_SEGMENT_S, PART_MAX_SEGMENTS, cap_text
-from .node import DIAGNOSTICS_QOS, SPEED_QOS, TOOL_QOS
+from .node import CHATTER_QOS, DIAGNOSTICS_QOS, SPEED_QOS, TOOL_QOS
 
 VIBRATION_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=50, reliability=ReliabilityPolicy.BEST_EFFORT,
                            durability=DurabilityPolicy.VOLATILE)  # matches reliable publishers too
 ERROR_HOLD_S = 5.0  # /diagnostics stays ERROR this long after a rejected input
-EVENT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20, reliability=ReliabilityPolicy.RELIABLE,
-                       durability=DurabilityPolicy.VOLATILE)
+EVENT_QOS = CHATTER_QOS  # the main node subscribes with the same
 
 # parameter -> (DetectorSettings field or None, range (low, high), unit)
 DETECTOR_PARAMETERS = {

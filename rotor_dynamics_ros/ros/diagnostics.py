@@ -40,6 +40,8 @@ class PipelineSnapshot:
     busy: tuple | None
     budget_s: float
     critical_depth_m: float | None
+    chatter_answers: int = 0  # recommendations published in answer to chatter heard
+    last_chatter: str = ""  # what the last chatter event led to (a suggestion, or why none)
 
 
 def pipeline_status(s: PipelineSnapshot) -> DiagnosticStatus:
@@ -66,6 +68,7 @@ def pipeline_status(s: PipelineSnapshot) -> DiagnosticStatus:
         "abandoned": str(s.abandoned), "over_budget": str(s.over_budget),
         "busy_s": "" if s.busy is None else f"{s.busy[0]:.1f}",
         "critical_depth_m": "" if s.critical_depth_m is None else f"{s.critical_depth_m:.6g}",
+        "chatter_answers": str(s.chatter_answers), "last_chatter": s.last_chatter,
     }
     return DiagnosticStatus(level=level, name=f"{s.node_name}: pipeline", hardware_id="", message=message,
                             values=[KeyValue(key=k, value=v) for k, v in values.items()])

@@ -11,6 +11,8 @@
 - A ToolChange is checked raw (a NUL in its id, its size) before it is converted, and the tool it
   describes against the settings, on the executor thread, so a bad one is refused at once
   (`tool_from_raw`, `check_tool`).
+- A ChatterEvent is checked raw (its size) and then for what the answer to it needs: the active tool,
+  its teeth, a chatter frequency inside the model's band, a valid speed (`chatter_from_raw`).
 The worker's side (abandoning a computation a newer input made useless, the time past
 `compute_budget_s`) is the worker's own state: ros/worker.py.
 """
@@ -18,14 +20,18 @@ from __future__ import annotations
 
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
 from rclpy.serialization import deserialize_message
-from rotor_dynamics_msgs.msg import ToolChange
+from rotor_dynamics_msgs.msg import ChatterEvent, ToolChange
 
 from ..messages import conversions
 from ..messages.guards import count_problem, raw_segment_count, tool_id_nul_problem
-from ..numerics.limits import COMPUTE_BUDGET_S, MODEL_FILE_MAX_BYTES, PART_MAX_SEGMENTS, RECORD_TOTAL_MAX_MB
+import math
+
+from ..numerics.limits import (CHATTER_EVENT_MAX_BYTES, COMPUTE_BUDGET_S, MODEL_FILE_MAX_BYTES, PART_MAX_SEGMENTS,
+                               RECORD_TOTAL_MAX_MB, cap_text)
+from ..pipeline import check_speed
 from ..pipeline.work import model_problems, tool_problems
 
-__all__ = ["LIMIT_PARAMETERS", "check_parameter_set", "check_tool", "declare_limit_parameters",
+__all__ = ["LIMIT_PARAMETERS", "chatter_from_raw", "check_parameter_set", "check_tool", "declare_limit_parameters",
            "descriptor_rejection", "limit", "model_max_bytes", "tool_from_raw"]
 
 # name -> (default, (low, high), description); integers get an IntegerRange
@@ -113,3 +119,34 @@ def tool_from_raw(data: bytes, pipeline, max_segments: int):
                                          max_segments_parameter="tool_max_segments")
     check_tool(tool, pipeline, "tool_change")
     return tool
+
+
+def chatter_from_raw(data: bytes, pipeline, tool):
+    """(tool id, chatter frequency Hz, speed heard rev/min) of a serialized ChatterEvent that reports
+    chatter on `tool` (the active one); None for an event that reports none (stable, unknown). Raises
+    ValueError naming the field for one that cannot be answered: larger than CHATTER_EVENT_MAX_BYTES,
+    undecodable, for another tool or tooth count than the pipeline's, a chatter frequency that is not
+    finite or outside (0, frequency_max_hz] (the model's band: no boundary knows a mode above it), a
+    speed check_speed refuses."""
+    if len(data) > CHATTER_EVENT_MAX_BYTES:
+        raise ValueError(f"ChatterEvent: {len(data)} bytes, more than CHATTER_EVENT_MAX_BYTES "
+                         f"({CHATTER_EVENT_MAX_BYTES})")
+    msg = deserialize_message(data, ChatterEvent)
+    if not (msg.chatter and msg.state == "chatter"):
+        return None
+    if msg.tool_id != tool.id:
+        raise ValueError(cap_text(f"tool_id: {msg.tool_id!r} is not the active tool {tool.id!r}"))
+    teeth = pipeline.cutting_conditions(tool).teeth
+    if msg.teeth != teeth:
+        raise ValueError(f"teeth: {msg.teeth} is not the {teeth} of tool {tool.id!r} in the node's settings")
+    f, f_max = msg.chatter_frequency_hz, pipeline.settings.frequency_max_hz
+    if not (math.isfinite(f) and 0 < f <= f_max):
+        raise ValueError(f"chatter_frequency_hz: must be finite and in (0, {f_max:g}] Hz (frequency_max_hz), "
+                         f"got {f!r}")
+    try:
+        speed = check_speed(msg.spindle_speed_rpm)
+    except ValueError as exc:  # check_speed names the topic spindle_speed: here it is the event's field
+        raise ValueError(f"spindle_speed_rpm: {str(exc).partition(': ')[2]}") from None
+    if not speed > 0:
+        raise ValueError(f"spindle_speed_rpm: chatter needs a turning spindle, got {speed!r}")
+    return msg.tool_id, float(f), float(speed)

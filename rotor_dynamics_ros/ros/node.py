@@ -22,7 +22,7 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message, serialize_message
-from rotor_dynamics_msgs.msg import CuttingRecommendation, StabilityLobes, ToolChange, ToolTipFrf
+from rotor_dynamics_msgs.msg import ChatterEvent, CuttingRecommendation, StabilityLobes, ToolChange, ToolTipFrf
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
@@ -48,6 +48,9 @@ LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1, reliability=R
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10, reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.VOLATILE)
+# chatter_event: the chatter_detector's output (ros/chatter_node.py publishes with it)
+CHATTER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=20, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
 
 _UNITS = {"frequency_max_hz": "Hz", "frequency_step_hz": "Hz", "speed_tolerance_rpm": "rev/min",
           "teeth": "teeth, 0 = the tool's flutes", "kt": "Pa", "kr": "Pa", "radial_depth": "m",
@@ -137,10 +140,14 @@ class RotorDynamicsNode(Node):
         self.sub_tool = self.create_subscription(ToolChange, "tool_change", self._on_tool, TOOL_QOS, raw=True)
         # the CNC's next tool (prepared in the changer): its boundary is computed next in the background
         self.sub_prepare = self.create_subscription(ToolChange, "tool_prepare", self._on_prepare, TOOL_QOS, raw=True)
+        # chatter heard (the chatter_detector): answered with a speed and depth on stable_depth
+        self.sub_chatter = self.create_subscription(ChatterEvent, "chatter_event", self._on_chatter, CHATTER_QOS,
+                                                    raw=True)
         channels = [
             (self.sub_speed.topic_name, "std_msgs/msg/Float64", SPEED_QOS),
             (self.sub_tool.topic_name, "rotor_dynamics_msgs/msg/ToolChange", TOOL_QOS),
             (self.sub_prepare.topic_name, "rotor_dynamics_msgs/msg/ToolChange", TOOL_QOS),
+            (self.sub_chatter.topic_name, "rotor_dynamics_msgs/msg/ChatterEvent", CHATTER_QOS),
             (self.pub_frf.topic_name, "rotor_dynamics_msgs/msg/ToolTipFrf", LATCHED_QOS),
             (self.pub_depth.topic_name, "rotor_dynamics_msgs/msg/CuttingRecommendation", LATCHED_QOS),
             (self.pub_lobes.topic_name, "rotor_dynamics_msgs/msg/StabilityLobes", LATCHED_QOS),
@@ -290,6 +297,16 @@ class RotorDynamicsNode(Node):
         if tool is not None:
             self.worker.put("prepare", tool)
 
+    def _on_chatter(self, data: bytes, info=None) -> None:
+        self._record(self.sub_chatter.topic_name, data, info)
+        try:  # raw size, the active tool and its teeth, the frequency in the model's band (guard.py)
+            event = guard.chatter_from_raw(data, self.pipeline, self.tool)
+        except Exception as exc:  # ValueError; rclpy's RMWError (a RuntimeError) for undecodable bytes
+            self._report_error(f"chatter event rejected: {exc}")
+            return
+        if event is not None:  # stable and unknown events need no answer
+            self.worker.put("chatter", event)
+
     def _answer_tool_change_now(self, tool) -> None:
         """The recommendation for a tool change from the caches, now (Worker.answer_from_caches)."""
         self.worker.answer_from_caches(tool)
@@ -379,7 +396,8 @@ class RotorDynamicsNode(Node):
             boundary_computations=worker.pipeline.boundary_computations,
             boundaries_loaded=worker.pipeline.boundaries_loaded, errors=self.errors, abandoned=worker.abandoned,
             over_budget=worker.over_budget, busy=worker.busy(), budget_s=self._budget_s(),
-            critical_depth_m=None if last is None else last.recommendation.critical_depth_m)
+            critical_depth_m=None if last is None else last.recommendation.critical_depth_m,
+            chatter_answers=worker.chatter_answers, last_chatter=worker.last_chatter)
         rec = self.recording.snapshot() if self.recording is not None else RecordingSnapshot()
         return [diagnostics.pipeline_status(snap), diagnostics.recording_status(self.get_name(), rec)]
 

@@ -20,6 +20,7 @@ Two ways a computation stops early, named apart:
 """
 from __future__ import annotations
 
+import math
 import threading
 import time
 import traceback
@@ -28,10 +29,16 @@ from typing import Callable
 
 from ..numerics.limits import cap_text
 from ..pipeline import BoundaryInterrupted, Pipeline
+from ..pipeline.answers import CHATTER_HEARD
 from ..pipeline.work import Cancelled
 from .guard import check_tool
 
-__all__ = ["Worker", "WorkerOutputs"]
+__all__ = ["CHATTER_SPEED_MATCH", "Worker", "WorkerOutputs"]
+
+# A chatter event answers the recommendation in force only if it was heard at its speed: within the
+# speed tolerance or this share of it (the detector restarts on a change above 0.2 %, so an event at
+# another speed is an old one, heard before the spindle moved).
+CHATTER_SPEED_MATCH = 0.005
 
 
 @dataclass(frozen=True)
@@ -90,6 +97,10 @@ class Worker:
         self.abandoned = 0  # computations given up for a newer input, or yielded to one
         self.over_budget = 0  # jobs that ran past compute_budget_s
         self.reused = 0  # speeds answered by the last result (within speed_tolerance_rpm)
+        self.last_recommendation = None  # (tool, Recommendation) of the model, published last
+        self.chatter_answers = 0  # recommendations published in answer to chatter heard
+        self.last_chatter = ""  # what the last chatter event led to
+        self._chatter_key = None  # (tool, speed, harmonic) answered last: not published again
         self.stopping = False  # close() or stop(): the thread ends, a computation stops at its next check
         self._thread = None
         pipeline.should_stop = self.should_abandon
@@ -103,7 +114,8 @@ class Worker:
 
     def put(self, kind: str, value) -> None:
         """Hand over an input: "tool" or "prepare" (a Tool), "config" ((model, model_file, settings,
-        tool or None))."""
+        tool or None)), "chatter" ((tool id, chatter frequency Hz, speed heard rev/min): a checked
+        chatter event, answered after any other input of the same job)."""
         self.inbox.put(kind, value)
 
     def put_speed(self, speed: float) -> None:
@@ -130,6 +142,7 @@ class Worker:
             self._fast_key = (tool, speed)
             self._fast_seq += 1
             self._out.recommendation_locked(rec, tool, pipeline.settings)
+            self.last_recommendation, self._chatter_key = (tool, rec), None
         if rec.problem:
             self._out.error(rec.problem)
         return True
@@ -200,6 +213,7 @@ class Worker:
             if job is None or self.stopping:
                 return
             tool = None
+            chatter = job.pop("chatter", None)
             try:
                 if "prepare" in job:  # likely needed next: first in the background queue
                     self._warm_first(job.pop("prepare"), after_resume=True)
@@ -207,7 +221,7 @@ class Worker:
                     self._job_began(next((k for k in ("config", "tool", "speed") if k in job), "start"),
                                     job.get("tool"), job.get("config"))
                     self._handle(job)
-                elif self.to_warm:  # idle: fill the boundary cache for the next library tool
+                elif chatter is None and self.to_warm:  # idle: fill the boundary cache for the next library tool
                     if self._prepare_holders():
                         continue
                     tool = self.to_warm.pop(0)
@@ -225,6 +239,8 @@ class Worker:
                     if self._resume is not None and self._resume[0] == tool and tool == self.tool:
                         self._resume = None  # the active tool's full answer, which it yielded on
                         self._compute_and_publish({}, self.pipeline, tool, True, self._fast_seq)
+                if chatter is not None:
+                    self._answer_chatter(*chatter)
             except Cancelled:  # a newer input made it useless: its inputs wait again unless overwritten
                 self.abandoned += 1
                 if job:
@@ -344,6 +360,7 @@ class Worker:
                 superseded = self._fast_seq != seq
             if not (answered or superseded):
                 self._out.recommendation(rec, tool, pipeline.settings, stage)
+                self.last_recommendation, self._chatter_key = (tool, rec), None
 
         try:
             result = pipeline.compute(speed, tool, on_recommendation=on_recommendation, should_stop=self.should_yield,
@@ -357,6 +374,46 @@ class Worker:
         self.speed = speed
         self.last_result = result  # before the outputs, so that whoever sees them sees it too
         self._out.result(result, tool, pipeline.settings)
+
+    def _answer_chatter(self, tool_id: str, frequency_hz: float, heard_rpm: float) -> None:
+        """Chatter at frequency_hz was heard at heard_rpm on tool_id (checked by the node): publish the
+        recommendation in force with the speed and depth the answering boundary suggests
+        (Pipeline.chatter_answer, limited_by CHATTER_HEARD). Nothing when the event is for another
+        tool or speed than the recommendation in force (an old one), or suggests the same harmonic as
+        the last answer;
+        `last_chatter` says which."""
+        pipeline, tool, last = self.pipeline, self.tool, self.last_recommendation
+        if tool.id != tool_id or last is None or last[0] != tool:
+            self.last_chatter = cap_text(f"chatter event for tool {tool_id!r} ignored: no recommendation in force "
+                                         f"for it (tool {tool.id!r})")
+            return
+        rec = last[1]
+        speed = rec.spindle_speed_rpm
+        if not (math.isfinite(rec.critical_depth_m) and math.isfinite(speed)):
+            self.last_chatter = "chatter event ignored: the recommendation in force has no depth"
+            return
+        if abs(heard_rpm - speed) > max(pipeline.settings.speed_tolerance_rpm, CHATTER_SPEED_MATCH * speed):
+            self.last_chatter = cap_text(f"chatter event at {heard_rpm:.6g} rev/min ignored: the recommendation "
+                                         f"in force is for {speed:.6g} rev/min")
+            return
+        try:
+            zoa, chosen, problem = pipeline.answering(tool, should_stop=self.should_yield)
+        except BoundaryInterrupted:  # the boundary is still being computed and an input came: the next event
+            return
+        answer, suggestion = pipeline.chatter_answer(rec, tool, frequency_hz, zoa, chosen)
+        self.last_chatter = suggestion.reason
+        if answer is None:
+            self._out.error(suggestion.reason)
+            return
+        # once per harmonic: the detector's frequency moves by a fraction of a hertz from event to event,
+        # and the suggested speed with it, by far less than a spindle is set to
+        key = (tool, speed, suggestion.harmonic)
+        if key == self._chatter_key:
+            return
+        self._chatter_key = key
+        self.chatter_answers += 1
+        self._out.logger.info(cap_text(f"{CHATTER_HEARD}: {suggestion.reason}"))
+        self._out.recommendation(answer, tool, pipeline.settings)
 
     def _yielded(self, pipeline, tool, job, speed) -> None:
         """The boundary of the active tool yielded to a new input: commit the change (its first answer

@@ -25,7 +25,8 @@ class Recommendation:
     best_speed_critical_depth_m its critical depth.
     Robust (stability/robust.py): robust_critical_depth_m is the smallest limit over the speed band
     spindle_speed_rpm·(1 ± speed_band) and the parameter band; robust_best_speed_rpm maximizes it;
-    limited_by says what set the recommendation ('plain', 'speed band' or 'parameter band').
+    limited_by says what set the recommendation ('plain', 'speed band' or 'parameter band'; the
+    node's answer to chatter heard, pipeline/answers.py, says 'chatter heard').
     method: the boundary's solution ('zoa' or 'sd'); fragile: the limit here rests on a Floquet
     multiplier that stays within about 0.002 of 1 over a wide depth range (sd only); problem: why the
     depths are NaN (the solution that should answer could not be computed), '' otherwise.
