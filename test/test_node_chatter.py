@@ -202,6 +202,15 @@ def test_bad_chatter_events_go_to_diagnostics_and_change_nothing(ros_context):
         for msg, text in bad:
             machine.chatter.publish(msg)
             assert spin_until(lambda: machine.errors("chatter event rejected: ") and machine.errors(text), 10.0), text
+        errors_before = nr.node.errors
+        # chatter at 100 Hz puts its harmonics at 3000/j rpm, all below the 10 000 rpm range: no speed
+        # to suggest, said once (the events keep coming), nothing published
+        for _ in range(5):
+            machine.chatter.publish(event(chatter_frequency_hz=100.0))
+        assert spin_until(lambda: machine.errors("no tooth-passing harmonic"), 10.0)
+        spin_until(lambda: False, 0.5)
+        assert sum(1 for s in machine.diag if s.level == DiagnosticStatus.ERROR and s.message.startswith(
+            "chatter at 100.0 Hz")) >= 1 and nr.node.errors == errors_before + 1
         # a stable event needs no answer and is no error
         errors = nr.node.errors
         machine.chatter.publish(event(state="stable", chatter=False))

@@ -401,9 +401,10 @@ class Worker:
         except BoundaryInterrupted:  # the boundary is still being computed and an input came: the next event
             return
         answer, suggestion = pipeline.chatter_answer(rec, tool, frequency_hz, zoa, chosen)
-        self.last_chatter = suggestion.reason
+        repeated, self.last_chatter = self.last_chatter == suggestion.reason, suggestion.reason
         if answer is None:
-            self._out.error(suggestion.reason)
+            if not repeated:  # events come at the detector's rate: say it once, not at 10 Hz
+                self._out.error(suggestion.reason)
             return
         # once per harmonic: the detector's frequency moves by a fraction of a hertz from event to event,
         # and the suggested speed with it, by far less than a spindle is set to
