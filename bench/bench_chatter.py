@@ -88,7 +88,9 @@ def print_scores(scores: dict) -> None:
     print("kind%: the SD's dominant multiplier at the depth; kind*%: any multiplier outside the unit circle "
           "there; f err: the tone heard against the nearest frequency (± arg μ/2π + k) f_t of a multiplier μ "
           "outside the unit circle (median); "
-          "excl: cuts the SD labels against their ratio (a flip lens that closes), left out")
+          "excl: cuts the SD labels against their ratio (a flip lens that closes), left out; grow lo-hi: "
+          "chattering cuts whose SD growth σ·segment_s is in [lo, hi) e-folds; on/off turn: chatter the SD "
+          "puts on a harmonic of the revolution j f_t/N (where runout's response sits) or not")
 
 
 def latency_table(rows: list) -> dict:

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from rotor_dynamics_ros.assembly import Assembly
-from rotor_dynamics_ros.chatter import judge_signal
+from rotor_dynamics_ros.chatter import DetectorSettings, judge_signal
 from rotor_dynamics_ros.model import Segment, Tool, load_model
 from rotor_dynamics_ros.numerics.vocabulary import frequency_grid
 from rotor_dynamics_ros.simulation import Sensor
@@ -48,6 +48,9 @@ NOISE_RATIOS = (0.05, 0.2, 0.5, 1.0)
 SPEED_RANGE_RPM = (6000.0, 30000.0)
 MIN_DURATION_S, MAX_DURATION_S, E_FOLDS = 2.0, 8.0, 4.0
 ONSET_S = 1.0
+# the SD's growth per detector segment, e^{σ segment_s}: below 1 e-fold the tone is seen growing over
+# several segments; far above it saturates within the first one
+GROWTH_PER_SEGMENT = ((0.0, 1.0), (1.0, 3.0), (3.0, 10.0), (10.0, math.inf))
 
 
 def modal_models(tools=("T1", "T2", "C3")) -> dict:
@@ -144,7 +147,10 @@ def family_error_hz(row: dict) -> float:
 
 
 def score(rows: list[dict]) -> dict:
-    """Detection, false alarms and kind, overall and per tool, with counts."""
+    """Detection, false alarms and kind, overall, per tool, per noise ratio, per e-folds of SD growth
+    within one detector segment ('grow lo-hi': σ segment_s in [lo, hi)), and for the chattering cuts
+    whose chatter the SD puts on a harmonic of the revolution or not ('on turn', 'off turn'), with
+    counts."""
     def rates(sub):
         chat = [r for r in sub if r["ratio"] >= 1.2 - 1e-9 and r["unstable"]]
         stab = [r for r in sub if r["ratio"] <= 0.8 + 1e-9 and not r["unstable"]]
@@ -165,4 +171,17 @@ def score(rows: list[dict]) -> dict:
         out[tool] = rates([r for r in rows if r["tool"] == tool])
     for eta in NOISE_RATIOS:
         out[f"noise {eta:g}"] = rates([r for r in rows if r["noise_ratio"] == eta])
+    segment_s = DetectorSettings().segment_s
+    for lo, hi in GROWTH_PER_SEGMENT:
+        out[f"grow {lo:g}-{hi:g}"] = rates([r for r in rows if lo <= r["growth_sd_per_s"] * segment_s < hi])
+    out["on turn"] = rates([r for r in rows if at_revolution_harmonic(r)])
+    out["off turn"] = rates([r for r in rows if r["unstable"] and not at_revolution_harmonic(r)])
     return out
+
+
+def at_revolution_harmonic(row: dict) -> bool:
+    """True if a multiplier outside the unit circle puts chatter on a harmonic of the spindle's
+    revolution, j f_t / N (arg μ / 2π a multiple of 1/N within 2 % of f_t / N): where runout's forced
+    response sits too, and a saturated tone is not told from it (docs/chatter.md)."""
+    n = CUTTING[row["tool"]].teeth
+    return any(abs((q * n + 0.5) % 1.0 - 0.5) < 0.02 for q in row["unstable_fractions"])

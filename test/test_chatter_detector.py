@@ -87,9 +87,11 @@ def test_a_decaying_tone_is_a_transient_never_chatter():
 
 
 def test_a_steady_tone_is_persistent_chatter_after_persist_s():
-    # saturated chatter: the amplitude no longer grows; heard once it has lasted persist_s
-    js = judge_signal(signal(tones=[(1110.0, 0.2, 0.0)]), FS, SPEED, TEETH)
+    # saturated chatter: the amplitude no longer grows; heard once it has lasted persist_s. 0.1 is 0.3 x
+    # the forced response at its neighbouring harmonics (1/3 and 1/4): above min_ratio, below loud_ratio
+    js = judge_signal(signal(tones=[(1110.0, 0.1, 0.0)]), FS, SPEED, TEETH)
     s = DetectorSettings()
+    assert s.min_ratio < 0.1 / (1 / 3) < s.loud_ratio
     first = next(j.time_s for j in js if j.chatter)
     assert final(js).reason == "persistent"
     assert s.persist_s + s.segment_s <= first <= s.persist_s + 3 * s.segment_s + s.confirm * s.hop_s

@@ -82,7 +82,8 @@ class DetectorSettings:
     judgement, that noise alone passes as a tone; average: segments averaged to find tones; z: standard
     errors in the growth tests; growth_spans: the spans (in hops: consecutive, overlapping segments)
     over which growth is tested, shortest first; persist_s: the span of the persistence test (s); min_ratio: a persistent
-    tone against the neighbouring tooth harmonics; flip_tolerance:
+    tone against the neighbouring tooth harmonics; loud_ratio: a tone against them that is chatter once
+    steady for LOUD_SPAN segments; flip_tolerance:
     |f/f_t − (k + ½)| for flip (None: FLIP_RESOLUTION_SHARE/(segment_s f_t)); confirm, release: hops
     in a row to turn to chatter and back; candidates: tones tested per hop."""
 
