@@ -40,6 +40,7 @@ EXECUTABLES = {
     "replay": "rotor_dynamics_ros/recording/replay.py",
     "mtconnect_bridge": "rotor_dynamics_ros/cli/bridges.py",
     "opcua_bridge": "rotor_dynamics_ros/cli/bridges.py",
+    "chatter_detector": "rotor_dynamics_ros/cli/chatter.py",
 }
 
 

@@ -1,24 +1,27 @@
 """Reading the recommendation off a boundary or off the lobes of one FRF, as functions of the settings:
 inside the speed range from the cached speed-dependent boundary, outside it (and for a tool's first
 answer) from the FRF at that very speed: its ZOA lobes, or, where the delay equation answers the cut,
-the SD over the speed window around it. `Pipeline` calls them with its settings, its SD stage and the
-parameter band of the tool (`Pipeline.band`). ROS-free."""
+the SD over the speed window around it; and the answer to chatter heard (`chatter_answer`).
+`Pipeline` calls them with its settings, its SD stage and the parameter band of the tool
+(`Pipeline.band`). ROS-free.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
-from ..stability import Recommendation, band_on_sd, recommend
+from ..stability import ChatterSpeed, Recommendation, band_on_sd, recommend, speed_on_chatter
 from ..stability import zoa as stability
 
-__all__ = ["BEST_SPEED_TIE", "JUMP", "MIN_LOBE_SPEED_RPM", "first_recommendation", "lobe_recommendation",
-           "no_answer", "recommendation_in_range", "window_recommendation"]
+__all__ = ["BEST_SPEED_TIE", "CHATTER_HEARD", "JUMP", "MIN_LOBE_SPEED_RPM", "chatter_answer", "first_recommendation",
+           "lobe_recommendation", "no_answer", "recommendation_in_range", "window_recommendation"]
 
 # Below this speed the recommendation uses the absolute stability limit (see lobe_recommendation).
 MIN_LOBE_SPEED_RPM = 2000.0
 JUMP = 0.10  # relative step between neighbouring boundary points treated as a discontinuity
 BEST_SPEED_TIE = 0.02  # relative; as recommend.recommend's default tie_tolerance
+CHATTER_HEARD = "chatter heard"  # Recommendation.limited_by of the answer to a chatter event
 
 
 def recommendation_in_range(settings, speed: float, boundary, tool, bands=(), chosen=None) -> Recommendation:
@@ -51,6 +54,37 @@ def _recommend(settings, source, speed: float, tool, band_boundaries, **kwargs) 
     return recommend(source, speed, speed_min_rpm=s.speed_min_rpm, speed_max_rpm=s.speed_max_rpm,
                      safety_factor=s.safety_factor, flute_length=tool.flute_length, speed_band=s.speed_band,
                      band_boundaries=band_boundaries, **kwargs)
+
+
+def chatter_answer(settings, rec: Recommendation, tool, teeth: int, chatter_frequency_hz: float, zoa, bands=(),
+                   chosen=None) -> tuple[Recommendation | None, ChatterSpeed]:
+    """The answer to chatter heard at `rec`'s speed (the recommendation in force there for `tool`, whose
+    cutter has `teeth`): `rec` with its best speed and depth, plain and robust, replaced by the speed the
+    classic rule and the answering boundary suggest (stability/chatter_speed.py), limited_by
+    CHATTER_HEARD; None when no harmonic speed qualifies. zoa, chosen: the tool's answering boundaries
+    (Pipeline.answering): the SD's where it answers, with the parameter band `bands` carried over as in
+    recommendation_in_range, else the ZOA's with the band. The depths at the current speed stay the
+    model's (the depth that chattered is not known here)."""
+    s = settings
+    if chosen is not None:
+        source, bands = chosen.boundary, tuple(band_on_sd(chosen.boundary, zoa, b) for b in bands)
+    else:
+        source = zoa
+    suggestion = speed_on_chatter(
+        chatter_frequency_hz, rec.spindle_speed_rpm, teeth, source,
+        speed_min_rpm=s.speed_min_rpm, speed_max_rpm=s.speed_max_rpm, safety_factor=s.safety_factor,
+        flute_length=tool.flute_length, speed_band=s.speed_band, band_boundaries=tuple(bands),
+        tie_tolerance=BEST_SPEED_TIE, jump=JUMP)
+    if not math.isfinite(suggestion.speed_rpm):
+        return None, suggestion
+    usable_plain = suggestion.critical_depth_m * s.safety_factor
+    if tool.flute_length is not None:
+        usable_plain = min(usable_plain, tool.flute_length)
+    return dataclasses.replace(
+        rec, best_speed_rpm=suggestion.speed_rpm, best_speed_depth_m=usable_plain,
+        best_speed_critical_depth_m=suggestion.critical_depth_m, robust_best_speed_rpm=suggestion.speed_rpm,
+        robust_best_speed_critical_depth_m=suggestion.robust_critical_depth_m,
+        robust_best_speed_depth_m=suggestion.depth_m, limited_by=CHATTER_HEARD), suggestion
 
 
 def no_answer(settings, speed: float, tool, problem: str) -> Recommendation:

@@ -457,6 +457,14 @@ The recommendations are read off them by the functions of pipeline/answers.py, w
             return answers.window_recommendation(self.settings, self.sd, float(speed_rpm), tool, cutting, frf=frf)
         return answers.first_recommendation(self.settings, speed_rpm, frf, cutting, tool, self.band(tool))
 
+    def chatter_answer(self, rec, tool, chatter_frequency_hz: float, zoa, chosen=None):
+        """(The answer to chatter heard at `rec`'s speed, or None; the ChatterSpeed behind it):
+        answers.chatter_answer with these settings, the tool's teeth and its parameter band. zoa, chosen:
+        the tool's answering boundaries (`answering`)."""
+        tool = self.resolve_tool(tool)
+        return answers.chatter_answer(self.settings, rec, tool, self.cutting_conditions(tool).teeth,
+                                      chatter_frequency_hz, zoa, self.band(tool), chosen=chosen)
+
     def compute(self, speed_rpm, tool, on_recommendation=None, should_yield=None,
                 prepare_holders: bool = False) -> PipelineResult:
         """FRF at `speed_rpm`, the boundary for `tool`, and the recommendation at `speed_rpm`.
