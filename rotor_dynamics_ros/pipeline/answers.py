@@ -3,7 +3,7 @@ inside the speed range from the cached speed-dependent boundary, outside it (and
 answer) from the FRF at that very speed: its ZOA lobes, or, where the delay equation answers the cut,
 the SD over the speed window around it; and the answer to chatter heard (`chatter_answer`).
 `Pipeline` calls them with its settings, its SD stage and the parameter band of the tool
-(`Pipeline.band`). ROS-free.
+(`Pipeline.band`). ROS-free."""
 from __future__ import annotations
 
 import dataclasses
