@@ -406,3 +406,20 @@ def test_the_default_steps_are_converged_at_low_speed(speed):
     ref = sd_boundary(system, c, [speed], depth_max=0.05, steps=640, search="scan")
     assert got.depth_limit_m[0] == pytest.approx(ref.depth_limit_m[0], rel=0.01)
     assert got.step_counts[0] > 40  # the rule added steps here
+
+
+def test_one_step_count_takes_the_largest_and_stays_converged():
+    """A window of a few per cent at low speed, where the speeds' own step counts differ: with
+    one_step_count every speed takes the largest (one pass of the search), and its limits are those of
+    that many steps everywhere, within 1 % of the 640-step reference search at the window's middle."""
+    system = _two_modes_per_direction()
+    c = CuttingConditions(teeth=2, diameter=0.02, radial_depth=0.01, milling="down", kt=6e8, kr=2e8)
+    window = np.linspace(2900.0, 3100.0, 9)
+    own = sd_boundary(system, c, window, depth_max=0.05)
+    assert np.unique(own.step_counts).size > 1  # the case the option is for
+    one = sd_boundary(system, c, window, depth_max=0.05, one_step_count=True)
+    assert np.all(one.step_counts == own.step_counts.max())
+    fixed = sd_boundary(system, c, window, depth_max=0.05, steps=int(own.step_counts.max()))
+    np.testing.assert_allclose(one.depth_limit_m, fixed.depth_limit_m, rtol=1e-9)
+    ref = sd_boundary(system, c, [3000.0], depth_max=0.05, steps=640, search="scan")
+    assert one.depth_limit_m[4] == pytest.approx(ref.depth_limit_m[0], rel=0.01)

@@ -119,7 +119,7 @@ class SdStage:
         """(Boundary over the speed window, SdBoundary there) from the FRF at `speed` alone: the SD
         limits at the boundary's grid speeds within speed·(1 ± speed_band) and at the speed itself
         (at most WINDOW_MAX_SPEEDS of them, evenly; the lens search at the speed, the ends and every
-        WINDOW_SCAN_EVERY-th). ValueError (the fit or the SD) names the cause;
+        WINDOW_SCAN_EVERY-th; one step count for all, the largest of theirs). ValueError (the fit or the SD) names the cause;
         below SD_MIN_SPEED_RPM a ValueError says so."""
         if speed < SD_MIN_SPEED_RPM:
             raise ValueError(f"spindle_speed: {speed:g} rev/min is below {SD_MIN_SPEED_RPM:g}, where no SD "
@@ -137,6 +137,7 @@ class SdStage:
         # the lens search at the speed, the window's ends and every WINDOW_SCAN_EVERY-th point between
         scan = (np.arange(speeds.size) % WINDOW_SCAN_EVERY == 0) | (speeds == speed)
         scan[-1] = True
-        sd = sd_boundary(model, cutting, speeds, depth_max=self.depth_max(tool), lens_search=scan)
+        sd = sd_boundary(model, cutting, speeds, depth_max=self.depth_max(tool), lens_search=scan,
+                         one_step_count=True)
         b = Boundary(sd.speed_rpm, sd.depth_limit_m, sd.chatter_frequency_hz, np.full(speeds.size, -1), cutting, "sd")
         return b, sd

@@ -78,7 +78,7 @@ class SdLimit:
 def sd_boundary(modal_or_system, cutting, speed_rpm, *, steps: int | None = None, depth_max: float = 0.05,
                 depth_min: float | None = None, n_scan: int = 16, workpiece=None, rtol: float = 1e-3,
                 extrapolate: bool = True, rank_tol: float = 5e-3, search: str = "track", poll=None,
-                lens_search=None) -> SdBoundary:
+                lens_search=None, one_step_count: bool = False) -> SdBoundary:
     """Critical depth (m) at each speed: the smallest depth where the largest Floquet multiplier
     reaches modulus 1.
 
@@ -104,6 +104,9 @@ def sd_boundary(modal_or_system, cutting, speed_rpm, *, steps: int | None = None
     lens_search (k,) bool: with search "track", the speeds where the depths below a candidate are
     scanned for a lens (default all; False leaves only the check just below it, for close neighbours
     of a scanned speed, e.g. a window of a few per cent around one speed).
+    one_step_count: with steps None, every speed takes the largest of the speeds' own step counts (one
+    pass of the search instead of one per count; for a window of a few per cent, where the counts
+    differ by a step or two, and more steps are never less converged).
     """
     s = np.atleast_1d(np.asarray(speed_rpm, dtype=float))
     if s.ndim != 1 or s.size == 0 or not np.all(np.isfinite(s)) or np.any(s <= 0):
@@ -123,6 +126,8 @@ def sd_boundary(modal_or_system, cutting, speed_rpm, *, steps: int | None = None
     if workpiece is not None:
         st = combine(st, structure(workpiece, cutting.feed_angle_deg, rank_tol))
     m_at = (_search.steps_for(st, cutting, s) if steps is None else np.full(s.size, int(steps))).astype(int)
+    if one_step_count:
+        m_at[:] = m_at.max()
     crit, mu, freq = np.full(s.size, np.inf), np.full(s.size, np.nan + 0j), np.full(s.size, np.nan)
     kind, fragile = np.full(s.size, "none", dtype="<U4"), np.zeros(s.size, dtype=bool)
     grid = np.geomspace(lo_d, depth_max, int(n_scan))
