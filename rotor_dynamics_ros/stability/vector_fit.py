@@ -32,6 +32,7 @@ downdating, the cost without any subset of the poles (needed): no re-solve per t
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -340,7 +341,12 @@ def cost_without(proj: Projection, columns) -> float:
     cols = np.sort(np.asarray(columns, dtype=int))
     rinv = proj.rinv[:, cols, :]  # rows S of R⁻¹: [(AᵀA)⁻¹]_SS = R⁻¹_S: (R⁻¹_S:)ᵀ
     block = rinv @ np.swapaxes(rinv, 1, 2)
-    return proj.cost + 0.5 * float(sum(x @ np.linalg.solve(c, x) for x, c in zip(proj.x[:, cols], block)))
+    try:
+        return proj.cost + 0.5 * float(sum(x @ np.linalg.solve(c, x) for x, c in zip(proj.x[:, cols], block)))
+    except np.linalg.LinAlgError:
+        # a singular block: R is rank-deficient in these columns (a pole on top of another). The
+        # downdate is undefined there; an infinite cost keeps the poles, the safe side for `needed`
+        return math.inf
 
 
 def needed(data: FitData, cp, rp, hysteretic: bool, proj: Projection | None = None, tol: float = 0.01,
