@@ -51,6 +51,9 @@ _EXPORTS = {
     "judge_signal": "chatter", "SignalError": "chatter",
     # a speed when chatter is heard
     "speed_on_chatter": "stability", "ChatterSpeed": "stability",
+    # learning from cuts
+    "CutOutcome": "learning", "LearningPrior": "learning", "cut_posterior": "learning", "CutPosterior": "learning",
+    "PosteriorBoundary": "learning", "next_cut": "learning", "NextCut": "learning",
 }
 
 __all__ = sorted(_EXPORTS) + ["__version__"]

@@ -21,6 +21,7 @@ _COMMAND_MODULES = (
     "rotor_dynamics_ros.cli.mcap",  # mcap-recover
     "rotor_dynamics_ros.cli.calibration",  # calibrate
     "rotor_dynamics_ros.cli.tools",  # tools import, tools list
+    "rotor_dynamics_ros.cli.learning",  # next-cut
 )
 
 

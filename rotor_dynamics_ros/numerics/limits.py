@@ -23,7 +23,8 @@ __all__ = ["LIMITS", "Limit", "cap_text", "one_line", "ERROR_TEXT_MAX_CHARS", "M
            "CERTIFICATE_FILE_MAX_BYTES", "TOOL_NUMBER_MAX", "AGENT_DOCUMENT_MAX_S", "AGENT_RESTARTS_PER_MINUTE",
            "BRIDGE_LOG_INTERVAL_S", "MAX_SPEED_RPM", "MAX_FREQUENCY_POINTS", "SPEED_GRID_MAX_POINTS",
            "SIMULATION_MAX_STEPS", "VIBRATION_SAMPLE_RATE_HZ", "VIBRATION_MAX_CHANNELS", "VIBRATION_MESSAGE_MAX_SAMPLES",
-           "VIBRATION_MAX_ABS", "CHATTER_SEGMENT_S", "CHATTER_HISTORY_MAX_VALUES", "CHATTER_EVENT_MAX_BYTES"]
+           "VIBRATION_MAX_ABS", "CHATTER_SEGMENT_S", "CHATTER_HISTORY_MAX_VALUES", "CHATTER_EVENT_MAX_BYTES",
+           "LEARNING_PARTICLES_MAX", "LEARNING_FORCE_POINTS_MAX", "CUT_OUTCOMES_MAX", "POSTERIOR_FILE_MAX_BYTES"]
 
 
 @dataclass(frozen=True)
@@ -187,6 +188,25 @@ CHATTER_EVENT_MAX_BYTES = _limit(
     "one ChatterEvent the main node takes (serialized): its numbers are ~200 bytes and its strings (tool "
     "id, reason, sensor, unit) each a line; a larger message is refused on its raw bytes, before it is "
     "decoded")
+
+# ---- learning from cuts ---------------------------------------------------------------------------
+LEARNING_PARTICLES_MAX = _limit(
+    "LEARNING_PARTICLES_MAX", 256, "particles",
+    "structural particles of a cut posterior: each holds the modal fits of its FRFs at the SD node speeds "
+    "(8 on the default range, ~0.3 s and ~50 kB each) and its SD limits; 256 take ~80 s to fit from cold "
+    "and ~13 MB")
+LEARNING_FORCE_POINTS_MAX = _limit(
+    "LEARNING_FORCE_POINTS_MAX", 401, "points",
+    "the cutting-force scale's quadrature grid of a cut posterior (free to evaluate: a_lim/c); the default "
+    "121 over +-4 sigma of a prior of sigma 0.3 in ln c step 0.02, below the likelihood's 0.05")
+CUT_OUTCOMES_MAX = _limit(
+    "CUT_OUTCOMES_MAX", 1000, "outcomes",
+    "the cut outcomes a posterior keeps (its weights carry every outcome learned; the kept ones let it "
+    "re-draw its particles and are recorded): a year of test cuts on one tool, ~200 kB of JSON")
+POSTERIOR_FILE_MAX_BYTES = _limit(
+    "POSTERIOR_FILE_MAX_BYTES", 16 * 2 ** 20, "bytes",
+    "a saved cut posterior: 256 particles x 401 force points of log-likelihood in JSON is ~2.2 MB, "
+    "1000 outcomes ~200 kB")
 
 # ---- OPC UA security files ---------------------------------------------------------------------
 CERTIFICATE_FILE_MAX_BYTES = _limit(
