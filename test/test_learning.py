@@ -252,3 +252,70 @@ def test_next_cut_command_learns_across_calls_and_names_bad_input(model, tmp_pat
     assert "--outcome '18050:0.8:loud'" in capsys.readouterr().err
     assert main(["next-cut", *base, "--kt", "800e6"]) == 2
     assert "other cutting conditions" in capsys.readouterr().err
+
+
+def _kx_posterior(model, particles):
+    nominal = get_values(model, parameters(model, FRONT[:1]))
+    band = rd.ParameterBand(FRONT[:1], nominal, relative_range=np.array([0.3]))
+    post = rd.cut_posterior(model, "T1", CUT, rd.LearningPrior(band=band, particles=particles),
+                            speed_min_rpm=17000, speed_max_rpm=19000)
+    outcomes = [rd.CutOutcome(18050.0, 0.7e-3, False), rd.CutOutcome(17500.0, 1.2e-3, True),
+                rd.CutOutcome(18500.0, 2.0e-3, False), rd.CutOutcome(17000.0, 1.5e-3, True)]
+    return post.updated(outcomes), nominal
+
+
+@pytest.mark.timeout(300)
+def test_refined_particles_keep_the_posterior_of_a_quadrature_reference(model, tmp_path):
+    """The refinement's importance weights (prior / the defensive mixture actually drawn) against a
+    reference made another way: the same posterior on 64 particles evenly spaced over the uniform
+    prior's range (quadrature). The kx and force-scale medians of the refined particles agree with
+    it within 3 %. A refined posterior (with particles drawn outside the prior's range, weight 0)
+    saves and loads."""
+    post, nominal = _kx_posterior(model, 8)
+    refined = post.refined(particles=48, seed=3).refined(particles=48, seed=4)
+    x = np.log(nominal[0] * np.linspace(0.7, 1.3, 64))[:, None]
+    m = post.models
+    from rotor_dynamics_ros.learning.posterior import ParticleModels
+
+    grid = ParticleModels(m.model, m.tool, m.dimensions, x, m.node_speeds_rpm, m.frequency_hz, m.depth_max_m)
+    ref = dataclasses.replace(post, models=grid, log_prior_over_proposal=post.prior.log_density(x),
+                              log_likelihood=np.zeros((64, post.log_force.size)))
+    ref = dataclasses.replace(ref, log_likelihood=ref._log_likelihood(post.outcomes))
+    for got, want in ((refined.parameter_quantiles((0.5,))[FRONT[0]][0], ref.parameter_quantiles((0.5,))[FRONT[0]][0]),
+                      (refined.force_scale_quantiles((0.5,))[0], ref.force_scale_quantiles((0.5,))[0])):
+        assert got == pytest.approx(want, rel=0.03)
+    assert np.isneginf(refined.log_prior_over_proposal).any()  # kernels past the range: weight 0
+    path = tmp_path / "refined.json"
+    refined.save(path)
+    back = rd.CutPosterior.load(path, model)
+    np.testing.assert_array_equal(back.weights, refined.weights)
+
+
+def test_the_force_grid_follows_a_posterior_beyond_its_prior(model):
+    """Chatter at a third of the nominal limit: c ≈ 3, outside the prior's ±4σ grid (e^1.2 = 3.3 is
+    its end); the grid moves, so the posterior is not cut off at the end."""
+    post = rd.cut_posterior(model, "T1", CUT, speed_min_rpm=17000, speed_max_rpm=19000)
+    lim = post.models.limits(CUT, [18050.0])[0][0, 0]
+    post = post.updated([rd.CutOutcome(18050.0, lim / 3.5, False), rd.CutOutcome(18050.0, lim / 4.5, True)])
+    c10, c50, c90 = post.force_scale_quantiles()
+    # between the two cuts (3.5 < c < 4.5, softened by sigma_a = 0.05), pulled down by the prior
+    assert 3.0 < c10 and math.exp(4 * 0.3) < c50 < c90 < 4.5
+    w = post.weights.sum(axis=0)
+    assert w[0] + w[-1] < 1e-3
+
+
+@pytest.mark.parametrize("field, value, message", [
+    ("n_outcomes", 1e400, "n_outcomes"), ("n_outcomes", -5, "n_outcomes"),
+    ("frequency_grid_hz", [0.5, 4500.0, 10 ** 9], "frequency_grid_hz"),
+    ("node_speeds_rpm", list(range(1, 10_000)), "node_speeds_rpm"),
+    ("log_force", [], "log_force"), ("dimensions", ["bearings.rear.kx"], "dimensions"),
+    ("tool", "T9", "tool"), ("method", "bogus", "method"), ("depth_max_m", -1.0, "depth_max_m"),
+])
+def test_a_hostile_posterior_file_is_refused_naming_the_field(model, tmp_path, field, value, message):
+    post = rd.cut_posterior(model, "T1", CUT, speed_min_rpm=17000, speed_max_rpm=19000)
+    d = post.updated(rd.CutOutcome(18050.0, 0.8e-3, False)).to_dict()
+    d[field] = value
+    path = tmp_path / "p.json"
+    path.write_text(json.dumps(d).replace("1e+400", "1e400"))
+    with pytest.raises(ValueError, match=message):
+        rd.CutPosterior.load(path, model)

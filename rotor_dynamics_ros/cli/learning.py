@@ -13,7 +13,21 @@ from pathlib import Path
 
 import numpy as np
 
+from ..numerics.limits import MAX_SPEED_RPM
+
 REFINE_BELOW = 0.25  # effective sample size / particles below which the particles are drawn again
+MAX_CANDIDATE_SPEEDS = 2001  # the planner's speeds (the SD at each, for every particle with weight)
+
+
+def _json_safe(v):
+    """NaN and ±inf as null (JSON has neither), in nested dicts and lists."""
+    if isinstance(v, dict):
+        return {k: _json_safe(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_json_safe(x) for x in v]
+    if isinstance(v, float) and not math.isfinite(v):
+        return None
+    return v
 
 
 def default_posterior_path(model, tool: str) -> Path:
@@ -93,8 +107,13 @@ def cmd_next_cut(args) -> int:
     if args.tool not in model.tool_ids:
         raise ValueError(f"--tool: {args.tool!r} is not in {args.model} (tools: {', '.join(model.tool_ids)})")
     tool = model.tool(args.tool)
-    if not (0 < args.speed_min < args.speed_max) or not 0 < args.speed_step <= args.speed_max - args.speed_min:
-        raise ValueError("--speed-min, --speed-max, --speed-step: need 0 < min < max and 0 < step <= max - min")
+    if not (0 < args.speed_min < args.speed_max <= MAX_SPEED_RPM) or not 0 < args.speed_step <= args.speed_max - args.speed_min:
+        raise ValueError(f"--speed-min, --speed-max, --speed-step: need 0 < min < max <= {MAX_SPEED_RPM:g} rpm and "
+                         "0 < step <= max - min")
+    if (args.speed_max - args.speed_min) / args.speed_step + 1 > MAX_CANDIDATE_SPEEDS:
+        raise ValueError(f"--speed-step: more than {MAX_CANDIDATE_SPEEDS} candidate speeds (each costs an SD per particle)")
+    if not 0 < args.risk < 0.5:
+        raise ValueError(f"--risk: must be in (0, 0.5), got {args.risk:g}")
     outcomes = [parse_outcome(t) for t in args.outcome]
     cutting = CuttingConditions(teeth=args.teeth or tool.flutes, diameter=tool.diameter,
                                 radial_depth=args.radial_depth, milling=args.milling, kt=args.kt, kr=args.kr,
@@ -102,6 +121,12 @@ def cmd_next_cut(args) -> int:
     path = Path(args.posterior) if args.posterior else default_posterior_path(model, args.tool)
     if path.exists() and not args.new:
         post = CutPosterior.load(path, model)
+        if post.models.tool != args.tool:
+            raise ValueError(f"{path}: learned for tool {post.models.tool!r}, not --tool {args.tool!r}")
+        nodes = post.models.node_speeds_rpm
+        if args.speed_min < nodes[0] or args.speed_max > nodes[-1]:
+            raise ValueError(f"{path}: learned over {nodes[0]:g}-{nodes[-1]:g} rpm; --speed-min/--speed-max must "
+                             "lie inside (or start --new)")
         if post.cutting != cutting:
             raise ValueError(f"{path}: learned for other cutting conditions ({post.cutting}); give the same "
                              "--teeth/--kt/--kr/--radial-depth/--milling/--feed-angle, or --new")
@@ -111,7 +136,7 @@ def cmd_next_cut(args) -> int:
                              speed_max_rpm=args.speed_max)
         started = "new"
     post = post.updated(outcomes)
-    if post.models.size > 1 and post.effective_size < REFINE_BELOW * post.models.size \
+    if outcomes and post.models.size > 1 and post.effective_size < REFINE_BELOW * post.models.size \
             and post.n_outcomes == len(post.outcomes):
         post = post.refined(seed=post.n_outcomes + 1)
     speeds = np.arange(args.speed_min, args.speed_max + 0.5 * args.speed_step, args.speed_step)
@@ -126,10 +151,10 @@ def cmd_next_cut(args) -> int:
         ax.set_title(f"{args.tool}: posterior after {post.n_outcomes} cuts")
         figures.save(ax.figure, args.plot)
     if args.json:
-        print(json.dumps({"posterior": str(path), "started": started, "cuts": post.n_outcomes,
-                          "effective_size": post.effective_size, "force_scale_q10_q50_q90": [c10, c50, c90],
-                          "parameters_q10_q50_q90": learned, "next_cut": proposal.as_dict()},
-                         allow_nan=False, default=lambda v: None if isinstance(v, float) and not math.isfinite(v) else v))
+        print(json.dumps(_json_safe({"posterior": str(path), "started": started, "cuts": post.n_outcomes,
+                                     "effective_size": post.effective_size, "force_scale_q10_q50_q90": [c10, c50, c90],
+                                     "parameters_q10_q50_q90": learned, "next_cut": proposal.as_dict()}),
+                         allow_nan=False))
         return 0
     print(f"posterior: {path} ({started}; {post.n_outcomes} cuts learned, effective size "
           f"{post.effective_size:.1f} of {post.models.size} particles)")

@@ -104,14 +104,21 @@ def next_cut(posterior, speed_rpm, *, goal: str = "learn", risk: float = 0.1, qu
 
         flat = lim.reshape(-1, speeds.size)
         depths = _weighted_quantiles(flat, (w / w.sum()).ravel(), np.array(DEPTH_QUANTILES)).T  # (s, d)
-        top = min(depth_max_m, 2.0 * float(np.nanmax(np.where(np.isfinite(depths), depths, np.nan))))
+        finite = depths[np.isfinite(depths)]
+        if finite.size == 0:
+            raise ValueError("speed_rpm: the posterior is stable to its deepest depth at every candidate speed; "
+                             "no test cut can find the limit there")
+        top = min(depth_max_m, 2.0 * float(finite.max()))
         depths = np.clip(np.where(np.isfinite(depths), depths, top), 1e-6, top)
         info, p = _information(posterior, speeds, depths)
         i, j = np.unravel_index(np.argmax(info), info.shape)
         return made(int(matters[i]), depths[i, j], p[i, j], info[i, j])
 
     # removal: the deepest depth with P(stable) >= 1 - risk at each speed, by bisection in ln a
-    hi_default = np.where(np.isfinite(b.high_m), 2.0 * b.high_m, 2.0 * np.nanmax(np.where(np.isfinite(b.high_m), b.high_m, np.nan)))
+    finite_high = b.high_m[np.isfinite(b.high_m)]
+    if finite_high.size == 0:
+        raise ValueError("speed_rpm: the posterior is stable to its deepest depth at every candidate speed")
+    hi_default = np.where(np.isfinite(b.high_m), 2.0 * b.high_m, 2.0 * float(finite_high.max()))
     lo = np.full(s.size, 1e-7)
     hi = np.minimum(hi_default, depth_max_m)
     p_hi = posterior.probability_stable(s, hi)

@@ -47,8 +47,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..io import figures
-from ..numerics.limits import CUT_OUTCOMES_MAX, LEARNING_PARTICLES_MAX, LEARNING_FORCE_POINTS_MAX, \
-    POSTERIOR_FILE_MAX_BYTES
+from ..numerics.limits import CUT_OUTCOMES_MAX, FRF_MAX_POINTS, LEARNING_FORCE_POINTS_MAX, LEARNING_PARTICLES_MAX, \
+    MAX_SPEED_RPM, POSTERIOR_FILE_MAX_BYTES, SPEED_GRID_MAX_POINTS
 from ..stability import Boundary, CuttingConditions, frf_speed_nodes, recommend
 from .outcomes import CutOutcome
 
@@ -58,6 +58,7 @@ FREQUENCY_FLOOR = 0.05  # ε of eq. (2): a tone that fits no particle costs a fa
 REFINE_BANDWIDTH = 0.5  # a refinement kernel's spread over the weighted posterior's (h of refined())
 DEFENSIVE_FRACTION = 0.1  # of a refinement's particles drawn from the prior (bounded weights, new modes found)
 FORCE_GRID_SIGMAS = 4.0  # the c grid spans the prior's ±4σ in ln c
+FORCE_EDGE_MASS = 1e-3  # posterior weight at the c grid's two ends past which the grid moves
 POSTERIOR_FORMAT = "rotor_dynamics_ros cut posterior 1"
 
 
@@ -170,7 +171,8 @@ def _normal_log_density(x, mean, C) -> np.ndarray:
     d = mean.size
     if d == 0:
         return np.zeros(x.shape[0])
-    L = np.linalg.cholesky(C + 1e-15 * np.eye(d))
+    # a relative jitter: a band's covariance may be only positive semi-definite (perfectly correlated values)
+    L = np.linalg.cholesky(C + (1e-9 * float(np.trace(C)) / d + 1e-300) * np.eye(d))
     z = np.linalg.solve(L, (x - mean).T)
     return -0.5 * np.sum(z * z, axis=0) - np.sum(np.log(np.diag(L))) - 0.5 * d * math.log(2 * math.pi)
 
@@ -188,7 +190,13 @@ class ParticleModels:
                  method: str = "analytical"):
         from ..calibration.parameters import parameters
 
-        self.model, self.tool = model, str(tool)
+        from ..numerics.vocabulary import FRF_METHODS
+
+        if not isinstance(tool, str) or tool not in model.tool_ids:
+            raise ValueError(f"tool: {tool!r} is not in the model (tools: {', '.join(model.tool_ids)})")
+        if method not in FRF_METHODS:
+            raise ValueError(f"method: must be one of {', '.join(FRF_METHODS)}, got {method!r}")
+        self.model, self.tool = model, tool
         self.dimensions = tuple(dimensions)
         self.x = np.atleast_2d(np.asarray(x, dtype=float))
         if self.x.shape[1] != len(self.dimensions):
@@ -263,6 +271,10 @@ class ParticleModels:
         from ..stability import sd_boundary
 
         s = np.atleast_1d(np.asarray(speed_rpm, dtype=float))
+        lo, hi = self.node_speeds_rpm[0], self.node_speeds_rpm[-1]
+        if s.ndim != 1 or s.size > SPEED_GRID_MAX_POINTS or not np.all((s >= lo * (1 - 1e-9)) & (s <= hi * (1 + 1e-9))):
+            raise ValueError(f"speed_rpm: at most {SPEED_GRID_MAX_POINTS:g} speeds inside the posterior's range "
+                             f"{lo:g}-{hi:g} rev/min")
         rows = np.arange(self.size) if rows is None else np.asarray(rows, dtype=int)
         lim = np.empty((rows.size, s.size))
         freq = np.empty((rows.size, s.size))
@@ -379,6 +391,8 @@ class CutPosterior:
             lw[list(self.models.failed)] = -np.inf
         top = np.max(lw)
         if not np.isfinite(top):
+            if len(self.models.failed) == self.models.size:
+                raise ValueError(f"no particle has a model: {next(iter(self.models.failed.values()))}")
             raise ValueError("the outcomes are impossible under every particle (check the cuts' depths and speeds)")
         lw = lw - top
         return lw - math.log(np.sum(np.exp(lw)))
@@ -462,8 +476,10 @@ class CutPosterior:
         w = (w / w.sum()).ravel()
         flat = lim.reshape(-1, s.size)
         qs = _weighted_quantiles(flat, w, np.array([quantile, 0.5, 1 - quantile]))
-        # the chatter frequency of the particle nearest the median at each speed
-        near = np.argmin(np.abs(np.log(flat) - np.log(qs[1])[None, :]), axis=0)
+        # the chatter frequency of the particle that realises the median at each speed (weight > 0)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            gap = np.abs(np.log(flat) - np.log(qs[1])[None, :])
+        near = np.argmin(np.where((w > 0)[:, None] & np.isfinite(gap), gap, np.inf), axis=0)
         f = freq[near // self.log_force.size, np.arange(s.size)]
         return PosteriorBoundary(s, qs[0], qs[1], qs[2], f, float(quantile), self.effective_size, self.outcomes)
 
@@ -515,7 +531,37 @@ class CutPosterior:
             return self
         ll = self.log_likelihood + self._log_likelihood(outcomes)
         kept = (self.outcomes + outcomes)[-int(CUT_OUTCOMES_MAX):]
-        return dataclasses.replace(self, log_likelihood=ll, outcomes=kept, n_outcomes=self.n_outcomes + len(outcomes))
+        post = dataclasses.replace(self, log_likelihood=ll, outcomes=kept, n_outcomes=self.n_outcomes + len(outcomes))
+        # the force scale's posterior must not be cut off by its grid: where an end carries weight,
+        # the grid moves to the posterior (every outcome kept: the likelihood is recomputed on it)
+        if post.prior.force_log_sigma == 0 or post.log_force.size < 3 or post.n_outcomes > len(post.outcomes):
+            return post
+        for _ in range(8):  # the grid widens ×2 a round about the posterior until its ends are clear
+            if post._force_edge_mass() <= FORCE_EDGE_MASS:
+                break
+            post = post._regridded_force(at_least=post.log_force[-1] - post.log_force[0])
+        tight = post._regridded_force() if post._force_edge_mass() <= FORCE_EDGE_MASS else post
+        return tight if tight._force_edge_mass() <= FORCE_EDGE_MASS else post
+
+    def _force_edge_mass(self) -> float:
+        wc = self.weights.sum(axis=0)
+        return float(wc[0] + wc[-1])
+
+    def _force_grid_on_posterior(self, at_least: float = 0.0) -> tuple:
+        """(ln c grid, its quadrature weights) over the posterior's mean ± max(4 sd, 4 steps, at_least)."""
+        wc = self.weights.sum(axis=0)
+        lc = self.log_force
+        mc = float(np.sum(wc * lc))
+        sd = math.sqrt(max(float(np.sum(wc * (lc - mc) ** 2)), 0.0))
+        step = lc[1] - lc[0] if lc.size > 1 else 0.0
+        return self.prior.force_grid(mc, max(FORCE_GRID_SIGMAS * sd, 4 * step, at_least))
+
+    def _regridded_force(self, at_least: float = 0.0) -> "CutPosterior":
+        """The same particles on a c grid over the posterior, their likelihood recomputed from the kept outcomes."""
+        log_force, log_force_prior = self._force_grid_on_posterior(at_least)
+        fresh = dataclasses.replace(self, log_force=log_force, log_force_prior=log_force_prior,
+                                    log_likelihood=np.zeros((self.models.size, log_force.size)))
+        return dataclasses.replace(fresh, log_likelihood=fresh._log_likelihood(self.outcomes))
 
     def refined(self, particles: int | None = None, seed: int = 1) -> "CutPosterior":
         """One adaptive importance sampling step: new structural particles from a defensive mixture
@@ -532,15 +578,9 @@ class CutPosterior:
         k = self.models.size if particles is None else particles
         if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or not 1 <= k <= LEARNING_PARTICLES_MAX:
             raise ValueError(f"particles: must be an integer in [1, {LEARNING_PARTICLES_MAX:g}], got {particles!r}")
-        w = self.weights
-        wk, wc = w.sum(axis=1), w.sum(axis=0)
-        # the c grid: the posterior's mean ± max(4 sd, 4 grid steps) in ln c
-        lc = self.log_force
-        mc = float(np.sum(wc * lc))
-        sd = math.sqrt(max(float(np.sum(wc * (lc - mc) ** 2)), 0.0))
-        step = lc[1] - lc[0] if lc.size > 1 else 0.0
-        log_force, log_force_prior = self.prior.force_grid(mc, max(FORCE_GRID_SIGMAS * sd, 4 * step)) \
-            if self.prior.force_log_sigma > 0 else (self.log_force, self.log_force_prior)
+        wk = self.weights.sum(axis=1)
+        log_force, log_force_prior = self._force_grid_on_posterior() if self.prior.force_log_sigma > 0 \
+            else (self.log_force, self.log_force_prior)
         d = self.models.x.shape[1]
         if d == 0:
             models = self.models
@@ -563,8 +603,9 @@ class CutPosterior:
             lp = self.prior.log_density(new)
             comp = np.array([_normal_log_density(new, xi, kernel) for xi in x])  # (k_old, k)
             with np.errstate(divide="ignore"):
-                lq_kernel = np.log(1 - DEFENSIVE_FRACTION) + _logsumexp(comp + np.log(wk)[:, None], axis=0)
-            lq = np.logaddexp(lq_kernel, math.log(DEFENSIVE_FRACTION) + lp) if n_prior else lq_kernel
+                # the mixture's weights are the fractions actually drawn from each part
+                lq_kernel = math.log(n_kernel / k) + _logsumexp(comp + np.log(wk)[:, None], axis=0)
+            lq = np.logaddexp(lq_kernel, math.log(n_prior / k) + lp) if n_prior else lq_kernel
             with np.errstate(invalid="ignore"):
                 lpq = np.where(np.isfinite(lp), lp - lq, -np.inf)
             m = self.models
@@ -637,25 +678,48 @@ class CutPosterior:
             prior = LearningPrior(band=band, **pr)
             cutting = CuttingConditions(**d["cutting"])
             f0, f1, n = d["frequency_grid_hz"]
+            if not (isinstance(n, int) and 2 <= n <= FRF_MAX_POINTS and all(isinstance(v, (int, float)) and
+                                                                           math.isfinite(v) for v in (f0, f1))
+                    and 0 < f0 < f1):
+                raise ValueError(f"frequency_grid_hz: must be [first Hz, last Hz, count <= {FRF_MAX_POINTS:g}]")
             dims = tuple(d["dimensions"])
+            if dims != prior.dimensions():
+                raise ValueError(f"dimensions: {list(dims)} are not the prior's {list(prior.dimensions())}")
+            nodes = np.array(d["node_speeds_rpm"], dtype=float)
+            if nodes.ndim != 1 or not 1 <= nodes.size <= 100 or not np.all(np.isfinite(nodes)) or \
+                    np.any(nodes <= 0) or np.any(nodes > MAX_SPEED_RPM):
+                raise ValueError(f"node_speeds_rpm: must be 1 to 100 speeds in (0, {MAX_SPEED_RPM:g}] rev/min")
+            depth_max = float(d["depth_max_m"])
+            if not (math.isfinite(depth_max) and 0 < depth_max <= 1):
+                raise ValueError("depth_max_m: must be in (0, 1] m")
+            n_outcomes = d["n_outcomes"]
+            if isinstance(n_outcomes, bool) or not isinstance(n_outcomes, int) or n_outcomes < 0:
+                raise ValueError("n_outcomes: must be an integer >= 0")
             x = np.array(d["x"], dtype=float)
             if x.ndim != 2 or x.shape[1] != len(dims):
                 raise ValueError(f"x: must be a list of particles with {len(dims)} values each")
             if x.shape[0] > LEARNING_PARTICLES_MAX:
                 raise ValueError(f"x: more than {LEARNING_PARTICLES_MAX:g} particles")
-            models = ParticleModels(model, d["tool"], dims, x, d["node_speeds_rpm"], np.linspace(f0, f1, int(n)),
-                                    float(d["depth_max_m"]), str(d["method"]))
+            models = ParticleModels(model, d["tool"], dims, x, nodes, np.linspace(f0, f1, n), depth_max,
+                                    d["method"])
             lf = np.array(d["log_force"], dtype=float)
             lfp = np.array(d["log_force_prior"], dtype=float)
-            lpq = _from_list(d["log_prior_over_proposal"], (x.shape[0],))
-            ll = _from_list(d["log_likelihood"], (x.shape[0], lf.size))
-            if lfp.shape != lf.shape or lf.size > LEARNING_FORCE_POINTS_MAX:
-                raise ValueError("log_force_prior: must match log_force")
+            if not 1 <= lf.size <= LEARNING_FORCE_POINTS_MAX or lf.ndim != 1 or not np.all(np.isfinite(lf)) \
+                    or np.any(np.diff(lf) <= 0):
+                raise ValueError(f"log_force: must be 1 to {LEARNING_FORCE_POINTS_MAX:g} increasing finite numbers")
+            lpq = _from_list(d["log_prior_over_proposal"], (x.shape[0],), "log_prior_over_proposal")
+            ll = _from_list(d["log_likelihood"], (x.shape[0], lf.size), "log_likelihood")
+            if lfp.shape != lf.shape or not np.all(np.isfinite(lfp)):
+                raise ValueError("log_force_prior: must be finite, one per log_force")
+            if not np.all(np.isfinite(x)):
+                raise ValueError("x: must be finite")
             outcomes = tuple(CutOutcome.from_dict(o, f"{where}: outcomes[{i}]") for i, o in enumerate(d["outcomes"]))
             if len(outcomes) > CUT_OUTCOMES_MAX:
                 raise ValueError(f"outcomes: more than {CUT_OUTCOMES_MAX:g}")
-            return cls(models, cutting, prior, lpq, lf, lfp, ll, outcomes, int(d["n_outcomes"]))
-        except (KeyError, TypeError) as exc:
+            if n_outcomes < len(outcomes):
+                raise ValueError("n_outcomes: fewer than the outcomes kept")
+            return cls(models, cutting, prior, lpq, lf, lfp, ll, outcomes, n_outcomes)
+        except (KeyError, TypeError, OverflowError, AttributeError) as exc:
             raise ValueError(f"{where}: missing or malformed field ({exc})") from None
         except ValueError as exc:
             msg = str(exc)
@@ -682,16 +746,26 @@ def _logsumexp(a, axis=0) -> np.ndarray:
 
 
 def _finite_list(a) -> list:
-    """-inf (a particle outside the prior's support) as None in JSON."""
+    """A 1-D or 2-D array as JSON lists, −inf (a particle outside the prior's support, or failed) as None."""
     a = np.asarray(a, dtype=float)
-    return np.where(np.isfinite(a), a, np.nan).tolist() if a.ndim else float(a)
+    if np.any(np.isnan(a) | (a == np.inf)):
+        raise ValueError("a weight part is NaN or +inf: not a posterior to save")
+    if a.ndim == 1:
+        return [None if not np.isfinite(v) else float(v) for v in a]
+    return [[None if not np.isfinite(v) else float(v) for v in row] for row in a]
 
 
-def _from_list(v, shape) -> np.ndarray:
-    a = np.array([[np.nan if y is None else y for y in row] for row in v] if len(shape) == 2 else
-                 [np.nan if y is None else y for y in v], dtype=float)
+def _from_list(v, shape, name: str) -> np.ndarray:
+    """The inverse of _finite_list; ValueError naming `name` for a wrong shape or a non-finite number."""
+    try:
+        a = np.array([[np.nan if y is None else y for y in row] for row in v] if len(shape) == 2 else
+                     [np.nan if y is None else y for y in v], dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise ValueError(f"{name}: must be lists of numbers or null") from None
     if a.shape != shape:
-        raise ValueError(f"an array has shape {a.shape}, expected {shape}")
+        raise ValueError(f"{name}: has shape {a.shape}, expected {shape}")
+    if np.any(np.isinf(a)):
+        raise ValueError(f"{name}: an infinite number (write null for a particle of weight 0)")
     return np.where(np.isnan(a), -np.inf, a)
 
 
