@@ -33,6 +33,7 @@ downdating, the cost without any subset of the poles (needed): no re-solve per t
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -279,8 +280,13 @@ def refine(data: FitData, cp, rp, hysteretic: bool, lower, upper, *, ridge: floa
         diag = np.maximum(np.diag(h), 1e-12 * max(np.diag(h).max(), 1e-300))
         step = np.zeros_like(theta)
         try:
-            step[free] = scipy.linalg.solve(h + mu * np.diag(diag), -grad[free], assume_a="pos",
-                                            check_finite=False)
+            # an ill-conditioned damped system is expected on the way (nearly repeated poles): the
+            # step is judged by the cost below, and a bad one raises the damping, so SciPy's notice
+            # says nothing a user can act on
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", scipy.linalg.LinAlgWarning)
+                step[free] = scipy.linalg.solve(h + mu * np.diag(diag), -grad[free], assume_a="pos",
+                                                check_finite=False)
         except np.linalg.LinAlgError:
             mu, nu = mu * nu, 2 * nu
             continue
