@@ -19,7 +19,7 @@ Targets after 10 cuts: median error <= 10 %, recommendation stable on the truth,
 robust optimum. Prints the tables, writes bench/results/learning.json and, with --figure, the README's
 figure (docs/img/learning.png).
 
-Usage: bench_learning.py [--cuts N] [--random N] [--particles N] [--seed S] [--figure]
+Usage: bench_learning.py [--cuts N] [--random N] [--particles N] [--depth-sigma S] [--seed S] [--out JSON] [--figure]
 """
 from __future__ import annotations
 
@@ -112,10 +112,11 @@ def robust_best(boundary_m, speeds=SPEEDS):
     return float(speeds[i]), float(window[i])
 
 
-def run_case(model, truth: Truth, n_cuts: int, particles: int, seed: int) -> dict:
+def run_case(model, truth: Truth, n_cuts: int, particles: int, seed: int, depth_sigma: float = 0.05) -> dict:
     nominal = get_values(model, parameters(model, FRONT))
     band = rd.ParameterBand(FRONT, nominal, log_covariance=np.diag(PRIOR_SIGMA ** 2))
-    prior = rd.LearningPrior(band=band, particles=particles, force_log_sigma=FORCE_SIGMA, seed=seed)
+    prior = rd.LearningPrior(band=band, particles=particles, force_log_sigma=FORCE_SIGMA, seed=seed,
+                             depth_log_sigma=depth_sigma)
     t0, c0 = time.perf_counter(), time.process_time()
     post = rd.cut_posterior(model, "T1", CUT, prior)
     _, truth_window = robust_best(truth.limit_m)
@@ -171,6 +172,8 @@ def main() -> int:
     ap.add_argument("--random", type=int, default=3)
     ap.add_argument("--particles", type=int, default=32)
     ap.add_argument("--seed", type=int, default=2026)
+    ap.add_argument("--depth-sigma", type=float, default=0.05, help="the likelihood's sigma_a (ln depth)")
+    ap.add_argument("--out", default=OUT)
     ap.add_argument("--figure", action="store_true")
     args = ap.parse_args()
     warnings.simplefilter("ignore")  # LinAlgWarnings of extreme particles' fits, which then weigh 0
@@ -185,7 +188,7 @@ def main() -> int:
     cases = []
     for i, truth in enumerate(truths):
         print(f"{truth.name}: front bearing x {np.round(truth.factors, 3).tolist()}, Kt, Kr x {truth.force:.3f}")
-        cases.append(run_case(model, truth, args.cuts, args.particles, args.seed + 100 * i))
+        cases.append(run_case(model, truth, args.cuts, args.particles, args.seed + 100 * i, args.depth_sigma))
 
     print("\nerror of the posterior's median boundary over 5-40 krpm (median / p90 over the speeds):")
     print("cuts  " + "  ".join(f"{c['truth']['name']:>16}" for c in cases))
@@ -206,11 +209,12 @@ def main() -> int:
         figure(cases)
     result = {"design": {"speeds_rpm": [SPEEDS[0], SPEEDS[-1], float(SPEEDS[1] - SPEEDS[0])], "cuts": args.cuts,
                          "particles": args.particles, "prior_sigma_ln": PRIOR_SIGMA.tolist() + [FORCE_SIGMA],
+                         "depth_log_sigma": args.depth_sigma,
                          "sensor": "accelerometer 20 kHz x2", "noise_ratio": NOISE, "seed": args.seed},
               "load_average_1min": os.getloadavg()[0],
               "cases": [{k: v for k, v in c.items() if k not in ("posterior", "truth_limit_m")} for c in cases],
               "detector_agreement": [agree, len(detector)], "targets": targets}
-    return finish(targets, result, OUT)
+    return finish(targets, result, args.out)
 
 
 def figure(cases) -> None:

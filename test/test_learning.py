@@ -109,7 +109,7 @@ def test_bearings_and_material_are_learned_against_the_fem_truth(model, front_tr
     """The loop on a truth it does not see (the FEM path, bearings and material off): after 10 cuts
     chosen by the planner, each stable or chatter with the truth's chatter frequency (as the detector
     hears it), the posterior's median boundary is within 10 % of the truth's (median over the window;
-    the prior's is 40 % off), the recommended cut is stable on the truth and at least 80 % of the
+    the prior's is more than 30 % off), the recommended cut is stable on the truth and at least 80 % of the
     truth's robust optimum, and the front bearing's stiffnesses are found within 10 % of the truth's
     (the damping barely moves a limit: it is not asserted)."""
     nominal, speeds, truth, heard = front_truth
@@ -294,7 +294,10 @@ def test_refined_particles_keep_the_posterior_of_a_quadrature_reference(model, t
 def test_the_force_grid_follows_a_posterior_beyond_its_prior(model):
     """Chatter at a third of the nominal limit: c ≈ 3, outside the prior's ±4σ grid (e^1.2 = 3.3 is
     its end); the grid moves, so the posterior is not cut off at the end."""
-    post = rd.cut_posterior(model, "T1", CUT, speed_min_rpm=17000, speed_max_rpm=19000)
+    # label_error 0: with reports that can be wrong, one chatter report is likelier wrong than a
+    # material 3.5x harder than the prior allows (test_one_wrong_report_...)
+    post = rd.cut_posterior(model, "T1", CUT, rd.LearningPrior(label_error=0.0), speed_min_rpm=17000,
+                            speed_max_rpm=19000)
     lim = post.models.limits(CUT, [18050.0])[0][0, 0]
     post = post.updated([rd.CutOutcome(18050.0, lim / 3.5, False), rd.CutOutcome(18050.0, lim / 4.5, True)])
     c10, c50, c90 = post.force_scale_quantiles()
@@ -319,3 +322,24 @@ def test_a_hostile_posterior_file_is_refused_naming_the_field(model, tmp_path, f
     path.write_text(json.dumps(d).replace("1e+400", "1e400"))
     with pytest.raises(ValueError, match=message):
         rd.CutPosterior.load(path, model)
+
+
+def test_one_wrong_report_does_not_overturn_what_the_other_cuts_say(model):
+    """Eight cuts reported as a material 30 % harder says, and one stable report at twice the truth's
+    limit (a chatter the detector missed): with reports that can be wrong (label_error 0.02) the force
+    scale stays within 3 % of what the eight alone give; taken as certain, the one report moves it
+    by more than 10 %."""
+    speeds = np.array([17000.0, 17500.0, 18050.0, 18500.0])
+    fit = fit_modes(F, rd.tool_tip_frf(model, "T1", 17000.0, F).H)
+    truth = _truth_limit(fit, 1.3, speeds)
+    good = [rd.CutOutcome(s, a * f, f < 1) for s, a in zip(speeds, truth) for f in (0.9, 1.1)]
+    wrong = rd.CutOutcome(18050.0, 2.0 * truth[2], True)
+    medians = {}
+    for eps in (0.02, 0.0):
+        prior = rd.LearningPrior(label_error=eps)
+        post = rd.cut_posterior(model, "T1", CUT, prior, speed_min_rpm=17000, speed_max_rpm=19000)
+        base = post.updated(good).force_scale_quantiles((0.5,))[0]
+        medians[eps] = (base, post.updated(good + [wrong]).force_scale_quantiles((0.5,))[0])
+    assert medians[0.02][0] == pytest.approx(1.3, rel=0.05)
+    assert medians[0.02][1] == pytest.approx(medians[0.02][0], rel=0.03)
+    assert abs(medians[0.0][1] / medians[0.0][0] - 1) > 0.10

@@ -5,9 +5,9 @@ reaches the best q quantile over the range: elsewhere no outcome can change the 
 cut (speed, depth) with the largest expected information about the parameters, the mutual
 information between the outcome and θ (Houlsby et al.'s BALD, for a binary outcome)::
 
-    I(n, a) = H(P̄) − E_θ[H(P_θ)],   P_θ = P(stable | θ, n, a) (posterior.py eq. 1),  P̄ = E_θ[P_θ]
+    I(n, a) = H(P̄) − E_θ[H(P_θ)],   P_θ = P(reported stable | θ, n, a) (posterior.py eq. 1'),  P̄ = E_θ[P_θ]
 
-with H the binary entropy in bits. A cut where the particles agree teaches nothing, however close to
+with H the binary entropy in bits (at most 1 − H(ε_l): a report can be wrong). A cut where the particles agree teaches nothing, however close to
 the boundary; one where they disagree teaches up to 1 bit. The depths tried at each speed are the
 posterior's quantiles of the limit there.
 
@@ -63,9 +63,11 @@ def _information(posterior, speeds, depths) -> tuple:
     with np.errstate(divide="ignore"):
         z = (np.log(lim)[..., None] - np.log(depths)[None, None]) / posterior.prior.depth_log_sigma  # (r, c, s, d)
     p = np.exp(log_ndtr(z))
+    eps = posterior.prior.label_error  # the report's noise (posterior.py eq. 1'): what the cut can teach
+    reported = eps + (1 - 2 * eps) * p
     p_mean = np.einsum("kc,kcsd->sd", w, p)
-    h_cond = np.einsum("kc,kcsd->sd", w, _entropy_bits(p))
-    return _entropy_bits(p_mean) - h_cond, p_mean
+    h_cond = np.einsum("kc,kcsd->sd", w, _entropy_bits(reported))
+    return _entropy_bits(eps + (1 - 2 * eps) * p_mean) - h_cond, p_mean
 
 
 def next_cut(posterior, speed_rpm, *, goal: str = "learn", risk: float = 0.1, quantile: float = 0.1,

@@ -16,8 +16,13 @@ structural particles are. A Kt 30 % off (a new material) is learned from a few c
 
     P(stable | θ, c) = Φ((ln(a_lim(θ, n)/c) − ln a) / σ_a)                      (1)
 
-σ_a (depth_log_sigma) is how sharp the boundary is in a real cut (run-out, wear, the detector). A
-chatter outcome with a frequency f heard also multiplies by the agreement of f with the family
+σ_a (depth_log_sigma) is how sharp the boundary is in a real cut (run-out, wear). What is learned
+is the outcome as reported, right or wrong: the detector misses some chatter (a flip tone on a
+revolution harmonic), an operator mistypes; with ε_l (label_error) the chance of that::
+
+    P(reported stable | θ, c) = ε_l + (1 − 2ε_l)·P(stable | θ, c)                (1')
+
+so one wrong report costs a factor 1/ε_l, not the whole posterior. A chatter outcome with a frequency f heard also multiplies by the agreement of f with the family
 ±f_c + k·f_t of the particle's chatter frequency f_c (f_t the tooth-passing frequency: the sensor
 sees f_c aliased by every harmonic), robust to a wrong tone::
 
@@ -71,7 +76,8 @@ class LearningPrior:
     cutting-force scale on Kt and Kr, median 1); kr_ratio_log_sigma: that of the factor on Kr/Kt (0:
     the ratio is known); particles: structural particles (1 when nothing structural is uncertain);
     force_points: the c grid; depth_log_sigma: σ_a of eq. (1); frequency_sigma_hz: σ_f of eq. (2);
-    seed: the Sobol scrambling."""
+    label_error: ε_l of eq. (1'), the chance that an outcome is reported wrong; seed: the Sobol
+    scrambling."""
 
     band: object = None
     force_log_sigma: float = 0.3
@@ -80,6 +86,7 @@ class LearningPrior:
     force_points: int = 121
     depth_log_sigma: float = 0.05
     frequency_sigma_hz: float = 20.0
+    label_error: float = 0.02
     seed: int = 0
 
     def __post_init__(self):
@@ -87,6 +94,9 @@ class LearningPrior:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
                 raise ValueError(f"{name}: must be a finite number >= 0, got {v!r}")
+        if isinstance(self.label_error, bool) or not isinstance(self.label_error, (int, float)) or \
+                not 0 <= self.label_error < 0.5:
+            raise ValueError(f"label_error: must be in [0, 0.5), got {self.label_error!r}")
         if self.depth_log_sigma <= 0 or self.frequency_sigma_hz <= 0:
             raise ValueError("depth_log_sigma, frequency_sigma_hz: must be > 0 (a boundary is never sharp)")
         if self.force_log_sigma > 2 or self.kr_ratio_log_sigma > 2:
@@ -509,7 +519,7 @@ class CutPosterior:
             for i, o in enumerate(group):
                 with np.errstate(divide="ignore"):
                     z = (np.log(lim[:, i])[:, None] - self.log_force[None, :] - math.log(o.axial_depth_m)) / sa
-                ll = log_ndtr(z) if o.stable else log_ndtr(-z)
+                ll = _log_observed(z if o.stable else -z, self.prior.label_error)
                 out += np.where(np.isnan(ll), -np.inf, ll)  # NaN: a failed particle
                 if not o.stable and math.isfinite(o.chatter_frequency_hz):
                     ft = cut.teeth * o.speed_rpm / 60.0
@@ -640,7 +650,7 @@ class CutPosterior:
             "cutting": dataclasses.asdict(c),
             "prior": {"band": band, "force_log_sigma": p.force_log_sigma, "kr_ratio_log_sigma": p.kr_ratio_log_sigma,
                       "particles": p.particles, "force_points": p.force_points, "depth_log_sigma": p.depth_log_sigma,
-                      "frequency_sigma_hz": p.frequency_sigma_hz, "seed": p.seed},
+                      "frequency_sigma_hz": p.frequency_sigma_hz, "label_error": p.label_error, "seed": p.seed},
             "dimensions": list(m.dimensions), "x": m.x.tolist(), "node_speeds_rpm": m.node_speeds_rpm.tolist(),
             "frequency_grid_hz": [float(m.frequency_hz[0]), float(m.frequency_hz[-1]), int(m.frequency_hz.size)],
             "depth_max_m": m.depth_max_m, "method": m.method,
@@ -736,6 +746,16 @@ class CutPosterior:
         except ValueError as exc:
             raise ValueError(f"{os.fspath(path)}: not JSON ({exc})") from None
         return cls.from_dict(d, model, os.fspath(path))
+
+
+def _log_observed(z, label_error: float) -> np.ndarray:
+    """ln of eq. (1'): ε_l + (1 − 2ε_l)·Φ(z), the chance of reporting the outcome whose Φ(z) it is."""
+    from scipy.special import log_ndtr
+
+    if label_error == 0:
+        return log_ndtr(z)
+    with np.errstate(invalid="ignore"):
+        return np.log(label_error + (1 - 2 * label_error) * np.exp(log_ndtr(z)))
 
 
 def _logsumexp(a, axis=0) -> np.ndarray:
