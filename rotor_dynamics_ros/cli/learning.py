@@ -8,11 +8,9 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from pathlib import Path
 
-import numpy as np
-
+from ..numerics.files import ros_home
 from ..numerics.limits import MAX_SPEED_RPM
 
 REFINE_BELOW = 0.25  # effective sample size / particles below which the particles are drawn again
@@ -34,8 +32,7 @@ def default_posterior_path(model, tool: str) -> Path:
     """$ROS_HOME/rotor_dynamics/posteriors/<model digest>/<tool>.json."""
     from ..learning.posterior import model_digest
 
-    home = os.environ.get("ROS_HOME") or os.path.join(os.path.expanduser("~"), ".ros")
-    return Path(home) / "rotor_dynamics" / "posteriors" / model_digest(model) / f"{tool}.json"
+    return ros_home() / "rotor_dynamics" / "posteriors" / model_digest(model) / f"{tool}.json"
 
 
 def register(subparsers) -> None:
@@ -98,6 +95,8 @@ def _prior(args, model):
 
 
 def cmd_next_cut(args) -> int:
+    import numpy as np  # here: every command module is imported for --help
+
     from ..io import figures
     from ..learning import CutPosterior, cut_posterior, next_cut, parse_outcome
     from ..model import load_model

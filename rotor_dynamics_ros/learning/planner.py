@@ -22,6 +22,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .posterior import _weighted_quantiles, stable_probability
+
 __all__ = ["NextCut", "next_cut", "PLANNER_GOALS"]
 
 PLANNER_GOALS = ("learn", "removal")
@@ -52,17 +54,9 @@ def _entropy_bits(p):
     return -(p * np.log2(p) + (1 - p) * np.log2(1 - p))
 
 
-def _information(posterior, speeds, depths) -> tuple:
-    """(I (s, d) bits, P̄ (s, d)) for depths (s, d) at speeds (s,)."""
-    from scipy.special import log_ndtr
-
-    rows = posterior._weighted_rows()
-    lim, _ = posterior.depth_limits(speeds, rows=rows)  # (r, c, s)
-    w = posterior.weights[rows]
-    w = w / w.sum()
-    with np.errstate(divide="ignore"):
-        z = (np.log(lim)[..., None] - np.log(depths)[None, None]) / posterior.prior.depth_log_sigma  # (r, c, s, d)
-    p = np.exp(log_ndtr(z))
+def _information(posterior, lim, w, depths) -> tuple:
+    """(I (s, d) bits, P̄ (s, d)) for depths (s, d) given the weighted limits lim (r, c, s) and w (r, c)."""
+    p = stable_probability(lim, depths, posterior.prior.depth_log_sigma)  # (r, c, s, d)
     eps = posterior.prior.label_error  # the report's noise (posterior.py eq. 1'): what the cut can teach
     reported = eps + (1 - 2 * eps) * p
     p_mean = np.einsum("kc,kcsd->sd", w, p)
@@ -100,19 +94,16 @@ def next_cut(posterior, speed_rpm, *, goal: str = "learn", risk: float = 0.1, qu
         best_low = np.nanmax(finite_low) if np.any(np.isfinite(finite_low)) else 0.0
         matters = np.flatnonzero(b.high_m >= best_low)
         speeds = s[matters]
-        lim, _ = posterior.depth_limits(speeds)
-        w = posterior.weights[posterior._weighted_rows()]
-        from .posterior import _weighted_quantiles
-
+        lim, _, w = posterior.weighted_limits(speeds)
         flat = lim.reshape(-1, speeds.size)
-        depths = _weighted_quantiles(flat, (w / w.sum()).ravel(), np.array(DEPTH_QUANTILES)).T  # (s, d)
+        depths = _weighted_quantiles(flat, w.ravel(), np.array(DEPTH_QUANTILES)).T  # (s, d)
         finite = depths[np.isfinite(depths)]
         if finite.size == 0:
             raise ValueError("speed_rpm: the posterior is stable to its deepest depth at every candidate speed; "
                              "no test cut can find the limit there")
         top = min(depth_max_m, 2.0 * float(finite.max()))
         depths = np.clip(np.where(np.isfinite(depths), depths, top), 1e-6, top)
-        info, p = _information(posterior, speeds, depths)
+        info, p = _information(posterior, lim, w, depths)
         i, j = np.unravel_index(np.argmax(info), info.shape)
         return made(int(matters[i]), depths[i, j], p[i, j], info[i, j])
 
@@ -121,17 +112,19 @@ def next_cut(posterior, speed_rpm, *, goal: str = "learn", risk: float = 0.1, qu
     if finite_high.size == 0:
         raise ValueError("speed_rpm: the posterior is stable to its deepest depth at every candidate speed")
     hi_default = np.where(np.isfinite(b.high_m), 2.0 * b.high_m, 2.0 * float(finite_high.max()))
+    lim, _, w = posterior.weighted_limits(s)  # once: the bisection only moves the depths
+
+    def p_stable(depth):
+        return np.einsum("kc,kcs->s", w, stable_probability(lim, depth, posterior.prior.depth_log_sigma))
+
     lo = np.full(s.size, 1e-7)
     hi = np.minimum(hi_default, depth_max_m)
-    p_hi = posterior.probability_stable(s, hi)
-    ok_top = p_hi >= 1 - risk  # the cap itself is safe enough
+    ok_top = p_stable(hi) >= 1 - risk  # the cap itself is safe enough
     for _ in range(30):
         mid = np.sqrt(lo * hi)
-        p_mid = posterior.probability_stable(s, mid)
-        good = p_mid >= 1 - risk
+        good = p_stable(mid) >= 1 - risk
         lo, hi = np.where(good, mid, lo), np.where(good, hi, mid)
     depth = np.where(ok_top, np.minimum(hi_default, depth_max_m), lo)
-    rate = depth * s
-    i = int(np.argmax(rate))
-    info, p = _information(posterior, s[i:i + 1], depth[i:i + 1, None])
+    i = int(np.argmax(depth * s))
+    info, p = _information(posterior, lim[:, :, i:i + 1], w, depth[i:i + 1, None])
     return made(i, depth[i], p[0, 0], info[0, 0])

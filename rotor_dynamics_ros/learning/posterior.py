@@ -198,8 +198,7 @@ class ParticleModels:
 
     def __init__(self, model, tool: str, dimensions, x, node_speeds_rpm, frequency_hz, depth_max_m: float,
                  method: str = "analytical"):
-        from ..calibration.parameters import parameters
-
+        from ..calibration.parameters import get_values, parameters
         from ..numerics.vocabulary import FRF_METHODS
 
         if not isinstance(tool, str) or tool not in model.tool_ids:
@@ -218,9 +217,13 @@ class ParticleModels:
         paths = tuple(p for p in self.dimensions if p != "cutting.kr_ratio")
         self._params = parameters(model, paths) if paths else ()
         self._kr_column = self.dimensions.index("cutting.kr_ratio") if "cutting.kr_ratio" in self.dimensions else None
+        # x is ln|value|: each column's sign is its nominal value's (1 for the Kr/Kt factor)
+        signs = np.sign(get_values(model, self._params)) if self._params else np.zeros(0)
+        self.signs = np.concatenate([np.where(signs == 0, 1.0, signs), np.ones(len(self.dimensions) - len(paths))])
         self._fits: dict = {}
         self._limits: OrderedDict = OrderedDict()
-        self._reductions: dict = {}
+        self._assembly = None  # the model's own Assembly, made when first needed
+        self._reductions: dict = {}  # speed -> the bearing-free rotor (bearing-only dimensions)
         self.fits_computed = 0
         self.failed: dict = {}  # particle -> why its FRF or fit failed (its weight is 0)
 
@@ -230,12 +233,8 @@ class ParticleModels:
 
     def values(self, j: int) -> np.ndarray:
         """The model values (p,) of particle j (signed as the nominal values)."""
-        from ..calibration.parameters import get_values
-
-        if not self._params:
-            return np.zeros(0)
-        nominal = get_values(self.model, self._params)
-        return np.sign(nominal) * np.exp(self.x[j, :len(self._params)])
+        p = len(self._params)
+        return self.signs[:p] * np.exp(self.x[j, :p])
 
     def kr_factor(self, j: int) -> float:
         return 1.0 if self._kr_column is None else float(np.exp(self.x[j, self._kr_column]))
@@ -244,17 +243,16 @@ class ParticleModels:
         from ..assembly import Assembly
         from ..calibration.parameters import set_values
 
+        if self._assembly is None:
+            self._assembly = Assembly(self.model)
         if not self._params:
-            asm = self._reductions.get("nominal")
-            if asm is None:
-                asm = self._reductions["nominal"] = Assembly(self.model)
-            return asm.tool_tip_frf(self.tool, speed, self.frequency_hz, method=self.method).H
+            return self._assembly.tool_tip_frf(self.tool, speed, self.frequency_hz, method=self.method).H
         m = set_values(self.model, self._params, self.values(j))
         if all(p.bearing_only for p in self._params) and self.method != "fem":
             red = self._reductions.get(speed)
             if red is None:
                 rotational = any(p.rotational for p in self._params) or None
-                red = self._reductions[speed] = Assembly(self.model).growing_bearing_reduction(
+                red = self._reductions[speed] = self._assembly.growing_bearing_reduction(
                     self.tool, speed, self.method, rotational)
             return red.tip_frf(m.bearings, self.frequency_hz)
         return Assembly(m).tool_tip_frf(self.tool, speed, self.frequency_hz, method=self.method).H
@@ -426,17 +424,9 @@ class CutPosterior:
     def parameter_quantiles(self, q=(0.1, 0.5, 0.9)) -> dict:
         """{dimension: values at the quantiles q} of the structural values (model units, or the Kr/Kt factor)."""
         wk = self.weights.sum(axis=1)
-        out = {}
-        x = self.models.x
-        for i, name in enumerate(self.models.dimensions):
-            v = _weighted_quantiles(x[:, i:i + 1], wk, np.atleast_1d(q))[:, 0]
-            sign = 1.0
-            if name != "cutting.kr_ratio":
-                from ..calibration.parameters import get_values
-
-                sign = float(np.sign(get_values(self.models.model, (self.models._params[i],))[0])) or 1.0
-            out[name] = sign * np.exp(v)
-        return out
+        m = self.models
+        return {name: m.signs[i] * np.exp(_weighted_quantiles(m.x[:, i:i + 1], wk, np.atleast_1d(q))[:, 0])
+                for i, name in enumerate(m.dimensions)}
 
     # ---- predictions ----------------------------------------------------------------------------
     def _cutting_of(self, outcome_or_ae):
@@ -461,29 +451,28 @@ class CutPosterior:
         keep = np.searchsorted(np.cumsum(wk[order]), mass) + 1
         return np.sort(order[:min(keep, wk.size)])
 
+    def weighted_limits(self, speed_rpm, *, radial_depth_m=None) -> tuple:
+        """(a_lim (r, c, s) m, f_c (r, s) Hz, w (r, c)): depth_limits of the particles with weight, and
+        their weights, normalized (taken after the limits: depth_limits says why)."""
+        rows = self._weighted_rows()
+        lim, freq = self.depth_limits(speed_rpm, radial_depth_m=radial_depth_m, rows=rows)
+        w = self.weights[rows]
+        return lim, freq, w / w.sum()
+
     def probability_stable(self, speed_rpm, axial_depth_m, *, radial_depth_m=None) -> np.ndarray:
         """P(stable) (s,) of cuts at speed_rpm (s,) and axial_depth_m (scalar or (s,)), eq. (1) under the posterior."""
-        from scipy.special import log_ndtr
-
         s = np.atleast_1d(np.asarray(speed_rpm, dtype=float))
         a = np.broadcast_to(np.asarray(axial_depth_m, dtype=float), s.shape)
-        rows = self._weighted_rows()
-        lim, _ = self.depth_limits(s, radial_depth_m=radial_depth_m, rows=rows)
-        w = self.weights[rows]
-        w = w / w.sum()
-        with np.errstate(divide="ignore"):
-            z = (np.log(lim) - np.log(a)[None, None, :]) / self.prior.depth_log_sigma
-        return np.einsum("kc,kcs->s", w, np.exp(log_ndtr(z)))
+        lim, _, w = self.weighted_limits(s, radial_depth_m=radial_depth_m)
+        return np.einsum("kc,kcs->s", w, stable_probability(lim, a, self.prior.depth_log_sigma))
 
     def boundary(self, speed_rpm, quantile: float = 0.1) -> PosteriorBoundary:
         """The posterior boundary on speed_rpm (s,): weighted quantiles of a_lim/c at each speed."""
         if not 0 < quantile < 0.5:
             raise ValueError(f"quantile: must be in (0, 0.5), got {quantile!r}")
         s = np.atleast_1d(np.asarray(speed_rpm, dtype=float))
-        rows = self._weighted_rows()
-        lim, freq = self.depth_limits(s, rows=rows)
-        w = self.weights[rows]
-        w = (w / w.sum()).ravel()
+        lim, freq, w = self.weighted_limits(s)
+        w = w.ravel()
         flat = lim.reshape(-1, s.size)
         qs = _weighted_quantiles(flat, w, np.array([quantile, 0.5, 1 - quantile]))
         # the chatter frequency of the particle that realises the median at each speed (weight > 0)
@@ -746,6 +735,17 @@ class CutPosterior:
         except ValueError as exc:
             raise ValueError(f"{os.fspath(path)}: not JSON ({exc})") from None
         return cls.from_dict(d, model, os.fspath(path))
+
+
+def stable_probability(lim, depth, depth_log_sigma: float) -> np.ndarray:
+    """Eq. (1) per particle: Φ((ln a_lim − ln a)/σ_a) for limits lim (r, c, s) and depths (s,) or
+    (s, d) (then (r, c, s, d))."""
+    from scipy.special import log_ndtr
+
+    depth = np.asarray(depth, dtype=float)
+    lim = lim if depth.ndim == 1 else lim[..., None]
+    with np.errstate(divide="ignore"):
+        return np.exp(log_ndtr((np.log(lim) - np.log(depth)) / depth_log_sigma))
 
 
 def _log_observed(z, label_error: float) -> np.ndarray:

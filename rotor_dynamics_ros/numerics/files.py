@@ -1,4 +1,5 @@
-"""Reading an input file without trusting it (model and FRF files).
+"""Reading an input file without trusting it (model and FRF files), and where the package keeps its own
+files (`ros_home`).
 
 A path may name a FIFO (whose open() blocks until a writer appears, and then ignores SIGINT),
 /dev/zero (endless), a directory or a file far larger than any model. So the file is opened with
@@ -9,8 +10,15 @@ from __future__ import annotations
 
 import os
 import stat
+from pathlib import Path
 
-__all__ = ["InputFileError", "check_regular_file", "read_regular_file", "decode_utf8"]
+__all__ = ["InputFileError", "check_regular_file", "read_regular_file", "decode_utf8", "ros_home"]
+
+
+def ros_home() -> Path:
+    """$ROS_HOME, defaulting to ~/.ros as ROS 2 does: the root of the package's own files
+    (rotor_dynamics/boundaries, sessions, posteriors)."""
+    return Path(os.environ.get("ROS_HOME") or os.path.join(os.path.expanduser("~"), ".ros"))
 
 _KINDS = ((stat.S_ISDIR, "a directory"), (stat.S_ISFIFO, "a FIFO (named pipe)"),
           (stat.S_ISCHR, "a character device"), (stat.S_ISBLK, "a block device"),

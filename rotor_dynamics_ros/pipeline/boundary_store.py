@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..numerics.files import ros_home
 from ..numerics.limits import BOUNDARY_FILE_MAX_BYTES, BOUNDARY_STORE_MAX_MB
 from ..stability import Boundary
 
@@ -33,8 +34,7 @@ _FORMAT = 1  # the file layout; part of the key
 
 def default_directory() -> Path:
     """$ROS_HOME/rotor_dynamics/boundaries, ROS_HOME defaulting to ~/.ros (as ROS 2 does)."""
-    home = os.environ.get("ROS_HOME") or os.path.join(os.path.expanduser("~"), ".ros")
-    return Path(home) / "rotor_dynamics" / "boundaries"
+    return ros_home() / "rotor_dynamics" / "boundaries"
 
 
 def _array_digest(a) -> str:

@@ -21,6 +21,7 @@ from typing import Mapping
 import yaml
 from mcap.writer import CompressionType, Writer
 
+from ..numerics.files import ros_home
 from ..numerics.limits import cap_text
 from .rosbag2_layout import (
     CHUNK_SIZE, message_definition, qos_to_dict, rosbag2_metadata_yaml, type_hash,
@@ -33,8 +34,7 @@ _WAKE_BYTES = 8 * 2**20  # a backlog this large is written before the next flush
 
 def default_record_directory() -> Path:
     """``$ROS_HOME/rotor_dynamics/sessions``, or ``~/.ros/rotor_dynamics/sessions`` without ROS_HOME."""
-    ros_home = os.environ.get("ROS_HOME") or os.path.join(os.path.expanduser("~"), ".ros")
-    return Path(ros_home) / "rotor_dynamics" / "sessions"
+    return ros_home() / "rotor_dynamics" / "sessions"
 
 
 # --- the recorder ---------------------------------------------------------------------------------
